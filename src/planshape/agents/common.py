@@ -1,0 +1,186 @@
+"""Helpers shared by the tabular learners: epsilon schedules, action selection, training loop.
+
+Random-number contract
+----------------------
+Every random decision is drawn with ``rng.random()`` (one float in [0, 1) per draw) from an
+explicit :class:`numpy.random.Generator`, and always in this order. The compiled engine
+(:mod:`planshape.experiments.engine`) follows the same contract, so both paths give
+bit-identical runs for the same seed.
+
+Epsilon-greedy selection in state ``s`` with exploration rate ``eps``:
+
+1. ``u = rng.random()``; if ``u < eps`` the action is random: ``int(rng.random() * n_actions)``
+   (a second draw).
+2. Otherwise the action is greedy. The ``k`` actions whose ``Q[s, a]`` equals the row maximum
+   are listed in increasing action order; if ``k > 1`` one is picked with
+   ``ties[int(rng.random() * k)]``, if ``k == 1`` nothing is drawn.
+
+Dyna-Q's planning draws ``int(rng.random() * n_seen)`` per simulated update (see
+:mod:`planshape.agents.dyna_q`). Nothing else consumes randomness.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from planshape.errors import ConfigurationError
+
+#: The paper's parameters (Section V).
+DEFAULT_ALPHA = 0.1
+DEFAULT_GAMMA = 0.99
+DEFAULT_EPS_START = 0.3
+DEFAULT_EPS_END = 0.01
+
+EpsilonSchedule = Callable[[int, int], float] | Sequence[float] | np.ndarray
+
+
+def linear_epsilon(
+    episode: int, n_episodes: int, start: float = DEFAULT_EPS_START, end: float = DEFAULT_EPS_END
+) -> float:
+    """Exploration rate of ``episode`` (0-based) of ``n_episodes``, linear from ``start`` to ``end``.
+
+    The first episode uses ``start`` and the last ``end``; a one-episode run uses ``start``.
+    The float expression is ``start + (end - start) * episode / (n_episodes - 1)``, evaluated
+    left to right; :func:`epsilon_array` evaluates the very same expression so the engine and
+    the generic path see identical values.
+    """
+    if n_episodes <= 1:
+        return float(start)
+    return float(start + (end - start) * episode / (n_episodes - 1))
+
+
+def epsilon_array(n_episodes: int, start: float = DEFAULT_EPS_START, end: float = DEFAULT_EPS_END) -> np.ndarray:
+    """The whole linear schedule as ``float64[n_episodes]`` (see :func:`linear_epsilon`)."""
+    return np.array([linear_epsilon(i, n_episodes, start, end) for i in range(n_episodes)], dtype=np.float64)
+
+
+def resolve_schedule(schedule: EpsilonSchedule | None, n_episodes: int) -> np.ndarray:
+    """Turn a schedule (``None`` = the paper's, a callable ``f(i, n)``, or a sequence) into an array."""
+    if schedule is None:
+        return epsilon_array(n_episodes)
+    if callable(schedule):
+        return np.array([float(schedule(i, n_episodes)) for i in range(n_episodes)], dtype=np.float64)
+    eps = np.asarray(schedule, dtype=np.float64)
+    if eps.shape != (n_episodes,):
+        raise ConfigurationError(f"epsilon schedule has shape {eps.shape}, expected ({n_episodes},)")
+    return eps
+
+
+def greedy_action(q_row: np.ndarray, rng: np.random.Generator) -> int:
+    """Greedy action for one row of Q, ties broken uniformly (draws only when there is a tie)."""
+    ties = np.flatnonzero(q_row == q_row.max())
+    k = len(ties)
+    if k == 1:
+        return int(ties[0])
+    return int(ties[int(rng.random() * k)])
+
+
+def epsilon_greedy(q_row: np.ndarray, eps: float, rng: np.random.Generator) -> int:
+    """Epsilon-greedy action for one row of Q, following the module's random-number contract."""
+    if rng.random() < eps:
+        return int(rng.random() * len(q_row))
+    return greedy_action(q_row, rng)
+
+
+def check_rng(rng: np.random.Generator | int | None) -> np.random.Generator:
+    """Accept a Generator (used as is, so its state advances) or a seed."""
+    if isinstance(rng, np.random.Generator):
+        return rng
+    if rng is None or isinstance(rng, int | np.integer):
+        return np.random.default_rng(rng)
+    raise ConfigurationError(f"rng must be a numpy Generator or an int seed, got {rng!r}")
+
+
+class TabularAgent(Protocol):
+    """What :func:`train` needs from a learner."""
+
+    q: np.ndarray
+
+    def begin_episode(self, state: int, epsilon: float) -> int:
+        """Start an episode in ``state`` with exploration ``epsilon``; return the first action."""
+        ...
+
+    def update(self, reward: float, next_state: int, terminated: bool, truncated: bool) -> int | None:
+        """Learn from the last transition; return the next action, or ``None`` when the episode ended."""
+        ...
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """Per-episode records of a training run (arrays of length ``episodes``).
+
+    Attributes:
+        env_return: sum of the environment's own reward (``info["env_reward"]`` when a shaping
+            wrapper provides it, else the reward the agent received).
+        shaped_return: sum of the reward the agent received (shaped, when shaping is on).
+        steps: number of steps of each episode.
+        flags: ``len(info["flags"])`` at the episode's last step, ``nan`` without that key.
+        epsilon: the exploration rate used in each episode.
+    """
+
+    env_return: np.ndarray
+    shaped_return: np.ndarray
+    steps: np.ndarray
+    flags: np.ndarray
+    epsilon: np.ndarray
+
+
+def _state_index(obs: Any) -> int:
+    # Discrete observations arrive as numpy ints (or 0-d arrays); the tables need a plain index.
+    return int(obs)
+
+
+def train(
+    env: Any,
+    agent: TabularAgent,
+    episodes: int,
+    *,
+    seed: int | None = None,
+    epsilon_schedule: EpsilonSchedule | None = None,
+) -> TrainResult:
+    """Run ``episodes`` episodes of ``agent`` on a gymnasium ``env`` with Discrete spaces.
+
+    Args:
+        env: a gymnasium environment (possibly wrapped) with Discrete observation and action spaces.
+        agent: a :class:`~planshape.agents.Sarsa`, :class:`~planshape.agents.DynaQ` or compatible learner.
+        episodes: number of episodes.
+        seed: passed to the first ``env.reset``; later resets continue the env's own stream.
+            The agent's randomness comes from its own generator.
+        epsilon_schedule: ``None`` for the paper's linear 0.3 -> 0.01, a callable
+            ``f(episode, episodes) -> eps`` or a sequence of ``episodes`` values.
+
+    Returns:
+        A :class:`TrainResult`.
+    """
+    if episodes < 1:
+        raise ConfigurationError(f"episodes must be >= 1, got {episodes}")
+    eps = resolve_schedule(epsilon_schedule, episodes)
+    env_ret = np.zeros(episodes, dtype=np.float64)
+    shaped_ret = np.zeros(episodes, dtype=np.float64)
+    steps = np.zeros(episodes, dtype=np.int64)
+    flags = np.full(episodes, np.nan, dtype=np.float64)
+    for ep in range(episodes):
+        obs, info = env.reset(seed=seed if ep == 0 else None)
+        action = agent.begin_episode(_state_index(obs), float(eps[ep]))
+        g_env = 0.0
+        g_shaped = 0.0
+        n = 0
+        while True:
+            obs, reward, terminated, truncated, info = env.step(action)
+            reward = float(reward)
+            g_shaped += reward
+            g_env += float(info.get("env_reward", reward))
+            n += 1
+            action = agent.update(reward, _state_index(obs), bool(terminated), bool(truncated))
+            if terminated or truncated:
+                break
+        env_ret[ep] = g_env
+        shaped_ret[ep] = g_shaped
+        steps[ep] = n
+        if "flags" in info:
+            flags[ep] = len(info["flags"])
+    return TrainResult(env_return=env_ret, shaped_return=shaped_ret, steps=steps, flags=flags, epsilon=eps)

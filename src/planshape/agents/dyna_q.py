@@ -1,0 +1,110 @@
+"""Tabular Dyna-Q (Sutton & Barto) with a deterministic learned model.
+
+Per real step, after taking ``a`` in ``s`` and observing ``r, s', terminated``::
+
+    Q(s, a) <- Q(s, a) + alpha * (r + gamma * (0 if terminated else max_b Q(s', b)) - Q(s, a))
+    model(s, a) <- (r, s', terminated)               # the last experience of (s, a)
+    repeat n times:
+        (x, y) <- seen[int(rng.random() * n_seen)]    # uniform over seen pairs
+        (r, x', term) <- model(x, y)
+        Q(x, y) <- Q(x, y) + alpha * (r + gamma * (0 if term else max_b Q(x', b)) - Q(x, y))
+
+``seen`` lists the state-action pairs in first-seen order. A time-limit truncation
+bootstraps like any other step. The model stores the reward the agent received, i.e. the
+shaped reward when shaping is on. Actions are epsilon-greedy and the next action is chosen
+after planning (no action is drawn when the episode ends). Randomness follows the contract
+of :mod:`planshape.agents.common`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planshape.agents.common import DEFAULT_ALPHA, DEFAULT_GAMMA, check_rng, epsilon_greedy
+from planshape.errors import ConfigurationError
+
+#: Simulated updates per real step. Placeholder until calibrated against the paper's curves.
+DEFAULT_PLANNING_STEPS = 10
+
+
+class DynaQ:
+    """Tabular Dyna-Q with Q-learning backups for real and simulated experience.
+
+    Args:
+        n_states: number of (discrete) states.
+        n_actions: number of (discrete) actions.
+        alpha: learning rate.
+        gamma: discount factor.
+        planning_steps: simulated updates per real step (``n``).
+        rng: the generator for every random decision (or a seed).
+
+    Attributes:
+        q: the ``float64[n_states, n_actions]`` action-value table.
+        model_reward, model_next, model_terminal: the learned model, indexed ``[s, a]``.
+        n_seen: how many distinct pairs have been experienced; ``seen[:n_seen]`` lists them.
+    """
+
+    def __init__(
+        self,
+        n_states: int,
+        n_actions: int,
+        alpha: float = DEFAULT_ALPHA,
+        gamma: float = DEFAULT_GAMMA,
+        planning_steps: int = DEFAULT_PLANNING_STEPS,
+        rng: np.random.Generator | int | None = None,
+    ) -> None:
+        if n_states < 1 or n_actions < 1:
+            raise ConfigurationError(f"need n_states >= 1 and n_actions >= 1, got {n_states}, {n_actions}")
+        if planning_steps < 0:
+            raise ConfigurationError(f"planning_steps must be >= 0, got {planning_steps}")
+        self.n_states = int(n_states)
+        self.n_actions = int(n_actions)
+        self.alpha = float(alpha)
+        self.gamma = float(gamma)
+        self.planning_steps = int(planning_steps)
+        self.rng = check_rng(rng)
+        self.q = np.zeros((self.n_states, self.n_actions), dtype=np.float64)
+        self.model_reward = np.zeros((self.n_states, self.n_actions), dtype=np.float64)
+        self.model_next = np.full((self.n_states, self.n_actions), -1, dtype=np.int64)
+        self.model_terminal = np.zeros((self.n_states, self.n_actions), dtype=bool)
+        self.seen = np.zeros((self.n_states * self.n_actions, 2), dtype=np.int64)
+        self.n_seen = 0
+        self.epsilon = 0.0
+        self._s = -1
+        self._a = -1
+
+    def act(self, state: int, epsilon: float | None = None) -> int:
+        """Epsilon-greedy action in ``state`` (the current episode's epsilon by default)."""
+        eps = self.epsilon if epsilon is None else epsilon
+        return epsilon_greedy(self.q[state], eps, self.rng)
+
+    def begin_episode(self, state: int, epsilon: float) -> int:
+        """Start an episode in ``state``; return the first action."""
+        self.epsilon = float(epsilon)
+        self._s = int(state)
+        self._a = self.act(self._s)
+        return self._a
+
+    def _backup(self, s: int, a: int, r: float, s2: int, terminal: bool) -> None:
+        q = self.q
+        target = r if terminal else r + self.gamma * q[s2].max()
+        q[s, a] += self.alpha * (target - q[s, a])
+
+    def update(self, reward: float, next_state: int, terminated: bool, truncated: bool) -> int | None:
+        """Real backup, model update and planning; the next action, or ``None`` if the episode ended."""
+        s, a, s2 = self._s, self._a, int(next_state)
+        self._backup(s, a, reward, s2, terminated)
+        if self.model_next[s, a] < 0:
+            self.seen[self.n_seen] = (s, a)
+            self.n_seen += 1
+        self.model_reward[s, a] = reward
+        self.model_next[s, a] = s2
+        self.model_terminal[s, a] = terminated
+        for _ in range(self.planning_steps):
+            x, y = self.seen[int(self.rng.random() * self.n_seen)]
+            self._backup(x, y, self.model_reward[x, y], self.model_next[x, y], self.model_terminal[x, y])
+        if terminated or truncated:
+            return None
+        self._s = s2
+        self._a = self.act(s2)
+        return self._a

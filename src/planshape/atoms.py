@@ -1,0 +1,79 @@
+"""One spelling for ground atoms: lower case ``predicate(arg1,arg2)``.
+
+Every user-facing function accepts atoms as strings in any case and spacing
+(``"robot-in(roomB)"``, ``"(robot-in roomB)"``, ``"Robot-In( roomB )"``) or as tuples
+(``("robot-in", "roomB")``); inside planshape an atom is always the canonical string.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+
+from planshape.errors import ConfigurationError
+
+AtomLike = str | tuple
+
+_FUNCTIONAL = re.compile(r"^\s*([^\s(),]+)\s*\(\s*(.*?)\s*\)\s*$")
+_LISP = re.compile(r"^\s*\(\s*([^\s()]+)((?:\s+[^\s()]+)*)\s*\)\s*$")
+_BARE = re.compile(r"^\s*([^\s(),]+)\s*$")
+
+
+def make_atom(predicate: str, args: Iterable[str] = ()) -> str:
+    """Build the canonical spelling of ``predicate(args...)``."""
+    return f"{predicate.lower()}({','.join(a.lower() for a in args)})"
+
+
+def parse_atom(atom: AtomLike) -> tuple[str, tuple[str, ...]]:
+    """Split an atom, given in any accepted form, into lower-case predicate and arguments.
+
+    Raises:
+        ConfigurationError: when the value is not an atom in any accepted form.
+    """
+    if isinstance(atom, tuple | list):
+        if not atom or not all(isinstance(x, str) for x in atom):
+            raise ConfigurationError(f"an atom tuple must hold strings (predicate, args...), got {atom!r}")
+        return atom[0].strip().lower(), tuple(a.strip().lower() for a in atom[1:])
+    if not isinstance(atom, str):
+        raise ConfigurationError(f"an atom must be a string or a tuple, got {type(atom).__name__}: {atom!r}")
+    m = _FUNCTIONAL.match(atom)
+    if m:
+        args = tuple(a.strip().lower() for a in m.group(2).split(",")) if m.group(2).strip() else ()
+        if any(not a for a in args):
+            raise ConfigurationError(f"empty argument in atom {atom!r}")
+        return m.group(1).lower(), args
+    m = _LISP.match(atom)
+    if m:
+        return m.group(1).lower(), tuple(a.lower() for a in m.group(2).split())
+    m = _BARE.match(atom)
+    if m:
+        return m.group(1).lower(), ()
+    raise ConfigurationError(
+        f"cannot read {atom!r} as an atom; write it as 'predicate(arg1,arg2)', "
+        "'(predicate arg1 arg2)' or a tuple ('predicate', 'arg1', 'arg2')"
+    )
+
+
+def canonical(atom: AtomLike) -> str:
+    """The canonical spelling of an atom given in any accepted form."""
+    predicate, args = parse_atom(atom)
+    return make_atom(predicate, args)
+
+
+def canonical_set(atoms: Iterable[AtomLike]) -> frozenset[str]:
+    """Canonical spellings of several atoms, as a frozenset."""
+    if isinstance(atoms, str | tuple):
+        atoms = [atoms]
+    return frozenset(canonical(a) for a in atoms)
+
+
+def predicate_of(atom: str) -> str:
+    """The predicate of a canonical atom."""
+    return atom[: atom.index("(")]
+
+
+def restrict(atoms: Iterable[str], predicates: frozenset[str] | None) -> frozenset[str]:
+    """Keep only the canonical atoms whose predicate is in ``predicates`` (all when ``None``)."""
+    if predicates is None:
+        return frozenset(atoms)
+    return frozenset(a for a in atoms if predicate_of(a) in predicates)

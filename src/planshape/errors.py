@@ -1,0 +1,97 @@
+"""The exceptions of planshape, all under one root, :class:`PlanshapeError`.
+
+Each error says what went wrong in the user's terms and what to do about it, so that
+callers never need to read a traceback from inside a dependency.
+"""
+
+from __future__ import annotations
+
+
+class PlanshapeError(Exception):
+    """Root of every error planshape raises on purpose."""
+
+
+class PDDLError(PlanshapeError):
+    """A PDDL file is malformed, or refers to an undefined object, type or predicate.
+
+    Attributes:
+        path: the file at fault (``None`` when it cannot be told).
+        line: 1-based line, or ``None``.
+        column: 1-based column, or ``None``.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        path: str | None = None,
+        line: int | None = None,
+        column: int | None = None,
+    ) -> None:
+        self.path = path
+        self.line = line
+        self.column = column
+        self.reason = message
+        where = ""
+        if path is not None:
+            where = str(path)
+            if line is not None:
+                where += f":{line}"
+                if column is not None:
+                    where += f":{column}"
+            where += ": "
+        super().__init__(where + message)
+
+
+class UnsupportedPDDLError(PDDLError):
+    """The file is valid PDDL but uses a feature planshape's STRIPS core does not handle."""
+
+
+class PlanningError(PlanshapeError):
+    """Root of the errors a planner backend can report."""
+
+
+class UnsolvableError(PlanningError):
+    """The planner proved that no plan reaches the goal."""
+
+
+class PlannerTimeoutError(PlanningError):
+    """The planner ran out of time before it found a plan."""
+
+
+class PlannerNotInstalledError(PlanningError):
+    """The requested planner backend is not installed here."""
+
+
+class UnknownPlannerError(PlanningError):
+    """No backend of that name is registered."""
+
+
+class PlanValidationError(PlanningError):
+    """A plan (usually a plan file) does not execute from the initial state to the goal.
+
+    Attributes:
+        step: 1-based index of the failing action, or ``None`` when the goal failed.
+        atoms: the precondition or goal atoms that do not hold.
+    """
+
+    def __init__(self, message: str, *, step: int | None = None, atoms: tuple[str, ...] = ()) -> None:
+        self.step = step
+        self.atoms = atoms
+        super().__init__(message)
+
+
+class PlanFileError(PlanValidationError):
+    """A plan file cannot be read: a syntax error or an action the task does not know."""
+
+
+class AbstractionError(PlanshapeError):
+    """An abstraction reported an atom whose predicate or objects the task does not know."""
+
+
+class StateLimitError(PlanshapeError):
+    """Enumerating an abstract state space would exceed the configured state limit."""
+
+
+class ConfigurationError(PlanshapeError, ValueError):
+    """An argument has a value planshape cannot use (the message shows the value received)."""

@@ -1,0 +1,331 @@
+r"""Planner backends, one registry.
+
+Each backend turns a :class:`~planshape.planning.task.Task` into a validated
+:class:`~planshape.planning.plan.Plan`. Backends are imported lazily, so a missing
+planner costs nothing until it is asked for, and then says what to install.
+
+=====================  ===========  =========================================================
+name                   guarantee    what runs
+=====================  ===========  =========================================================
+``pyperplan``          satisficing  pyperplan through unified-planning (up-pyperplan)
+``fast-downward``      satisficing  Fast Downward (lama-first) through unified-planning
+``fast-downward-opt``  optimal      Fast Downward (A*, admissible heuristic) through UP
+``symk-opt``           optimal      SymK symbolic search through unified-planning
+``tarski-bfs``         optimal*     tarski's grounding, then breadth-first search here
+``file``               (as given)   a plan file the user brings, validated step by step
+=====================  ===========  =========================================================
+
+\\* optimal in plan length; on tasks with action costs it is only satisficing.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import multiprocessing
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from planshape.errors import (
+    ConfigurationError,
+    PlannerNotInstalledError,
+    PlannerTimeoutError,
+    PlanningError,
+    UnknownPlannerError,
+    UnsolvableError,
+)
+from planshape.planning.names import closest
+from planshape.planning.plan import OPTIMAL, SATISFICING, Plan, make_plan
+from planshape.planning.task import Task
+
+Solver = Callable[[Task, "float | None", dict], Plan]
+
+
+@dataclass(frozen=True)
+class Backend:
+    """A registered planner backend.
+
+    Attributes:
+        name: the registry key.
+        description: one line for listings.
+        optimal: whether the backend guarantees optimal plans.
+        requires: Python modules that must be importable for it to run.
+        install_hint: what to install when they are missing.
+        solver: ``solver(task, timeout, options) -> Plan``.
+        up_engine: the unified-planning engine name, for UP backends.
+    """
+
+    name: str
+    description: str
+    optimal: bool
+    requires: tuple[str, ...]
+    install_hint: str
+    solver: Solver
+    up_engine: str | None = None
+
+    def available(self) -> bool:
+        """Whether the backend can run here."""
+        return all(importlib.util.find_spec(m) is not None for m in self.requires)
+
+
+@dataclass(frozen=True)
+class PlannerInfo:
+    """A row of :func:`planners`."""
+
+    name: str
+    available: bool
+    optimal: bool
+    description: str
+    install_hint: str
+
+
+_REGISTRY: dict[str, Backend] = {}
+
+
+def register_backend(backend: Backend) -> None:
+    """Add a backend to the registry (a later registration of the same name replaces it)."""
+    _REGISTRY[backend.name] = backend
+
+
+def get_backend(name: str) -> Backend:
+    """The backend of a name.
+
+    Raises:
+        UnknownPlannerError: no backend has that name (names the closest).
+    """
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise UnknownPlannerError(
+            f"no planner backend named {name!r} ({closest(name, _REGISTRY)}); "
+            f"registered: {', '.join(_REGISTRY)}"
+        ) from None
+
+
+def planners() -> list[PlannerInfo]:
+    """The registered backends, with whether each is available here."""
+    return [PlannerInfo(b.name, b.available(), b.optimal, b.description, b.install_hint) for b in _REGISTRY.values()]
+
+
+def solve(
+    task: Task,
+    planner: str = "fast-downward-opt",
+    *,
+    timeout: float | None = 60.0,
+    plan_file: str | Path | None = None,
+) -> Plan:
+    """Solve a task with a registered backend and return the validated plan.
+
+    Args:
+        task: the task, from :func:`planshape.load_task`.
+        planner: a backend name (see :func:`planners`).
+        timeout: seconds before :class:`~planshape.errors.PlannerTimeoutError`; ``None`` waits.
+        plan_file: with ``planner="file"``, the IPC plan file to read.
+
+    Raises:
+        UnknownPlannerError, PlannerNotInstalledError, UnsolvableError, PlannerTimeoutError,
+        PlanningError: each for its own reason, with what to do in the message.
+    """
+    if timeout is not None and (not isinstance(timeout, int | float) or timeout <= 0):
+        raise ConfigurationError(f"timeout must be a positive number of seconds or None, got {timeout!r}")
+    backend = get_backend(planner)
+    if plan_file is not None and planner != "file":
+        raise ConfigurationError(f"plan_file is only read by planner='file', got planner={planner!r}")
+    if not backend.available():
+        raise PlannerNotInstalledError(
+            f"planner {planner!r} is not installed here: {backend.install_hint}"
+        )
+    return backend.solver(task, timeout, {"plan_file": plan_file})
+
+
+# ----------------------------------------------------------------------------- unified-planning backends
+
+
+def _up_problem(task: Task) -> Any:
+    if task.up_problem is not None:
+        return task.up_problem
+    from planshape.planning.readers import read_up_problem
+
+    return read_up_problem(task.domain_path, task.problem_path)
+
+
+def _up_plan_actions(plan: Any) -> list[tuple[str, ...]]:
+    return [
+        (ai.action.name, *(p.object().name if p.is_object_exp() else str(p) for p in ai.actual_parameters))
+        for ai in plan.actions
+    ]
+
+
+def _up_solve_raw(engine: str, problem: Any, timeout: float | None) -> tuple[str, list[tuple[str, ...]], str]:
+    """Run a UP engine; return (status name, actions, log text)."""
+    from unified_planning.shortcuts import OneshotPlanner, get_environment
+
+    env = get_environment()
+    env.credits_stream = None  # the engines' credit banners stay quiet
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with OneshotPlanner(name=engine) as planner:
+            result = planner.solve(problem, timeout=timeout, output_stream=None)
+    logs = "\n".join(str(log.message) for log in (result.log_messages or []))
+    actions = _up_plan_actions(result.plan) if result.plan is not None else []
+    return result.status.name, actions, logs
+
+
+def _forked(engine: str, problem: Any, timeout: float | None, conn: Any) -> None:
+    try:
+        conn.send(("ok", _up_solve_raw(engine, problem, None)))
+    except Exception as exc:  # report, the parent raises
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+    finally:
+        conn.close()
+
+
+def _run_in_child(engine: str, problem: Any, timeout: float) -> tuple[str, list[tuple[str, ...]], str]:
+    # pyperplan ignores UP's timeout: run it in a child process that can be stopped.
+    ctx = multiprocessing.get_context("fork")
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_forked, args=(engine, problem, timeout, child), daemon=True)
+    proc.start()
+    child.close()
+    try:
+        if not parent.poll(timeout):
+            return "TIMEOUT", [], ""
+        kind, payload = parent.recv()
+    finally:
+        if proc.is_alive():
+            proc.kill()
+        proc.join()
+    if kind == "error":
+        raise PlanningError(f"{engine} failed: {payload}")
+    return payload
+
+
+def _make_up_solver(engine: str, optimal: bool, native_timeout: bool) -> Solver:
+    def solver(task: Task, timeout: float | None, options: dict) -> Plan:
+        problem = _up_problem(task)
+        start = time.perf_counter()
+        if timeout is not None and not native_timeout:
+            status, actions, logs = _run_in_child(engine, problem, timeout)
+        else:
+            try:
+                status, actions, logs = _up_solve_raw(engine, problem, timeout)
+            except Exception as exc:
+                raise PlanningError(f"planner {engine!r} failed on {task.name}: {type(exc).__name__}: {exc}") from None
+        wall = time.perf_counter() - start
+        if status in ("SOLVED_SATISFICING", "SOLVED_OPTIMALLY"):
+            return make_plan(
+                task, actions, backend=_NAMES[engine], status=OPTIMAL if optimal else SATISFICING, wall_time=wall
+            )
+        if status in ("UNSOLVABLE_PROVEN", "UNSOLVABLE_INCOMPLETELY"):
+            raise UnsolvableError(
+                f"{engine} reports that {task.name} has no plan ({status.lower()}); "
+                "check the goal, the initial state and the action preconditions"
+            )
+        if status == "TIMEOUT":
+            raise PlannerTimeoutError(
+                f"{engine} found no plan for {task.name} within {timeout:g} s; raise timeout= or try another planner"
+            )
+        detail = f": {logs.strip()[-500:]}" if logs.strip() else ""
+        raise PlanningError(f"{engine} ended with status {status} on {task.name}{detail}")
+
+    return solver
+
+
+_NAMES: dict[str, str] = {}
+
+
+def _register_up(name: str, engine: str, optimal: bool, package: str, module: str, native_timeout: bool,
+                 description: str) -> None:
+    _NAMES[engine] = name
+    register_backend(
+        Backend(
+            name=name,
+            description=description,
+            optimal=optimal,
+            requires=("unified_planning", module),
+            install_hint=f"pip install {package}  (it is a dependency of planshape; reinstall planshape)",
+            solver=_make_up_solver(engine, optimal, native_timeout),
+            up_engine=engine,
+        )
+    )
+
+
+_register_up("pyperplan", "pyperplan", False, "up-pyperplan", "up_pyperplan", False,
+             "pyperplan (greedy best-first search) via unified-planning")
+_register_up("fast-downward", "fast-downward", False, "up-fast-downward", "up_fast_downward", True,
+             "Fast Downward, LAMA-first configuration, via unified-planning")
+_register_up("fast-downward-opt", "fast-downward-opt", True, "up-fast-downward", "up_fast_downward", True,
+             "Fast Downward, A* with an admissible heuristic, via unified-planning")
+_register_up("symk-opt", "symk-opt", True, "up-symk", "up_symk", True,
+             "SymK, optimal symbolic search, via unified-planning")
+
+
+# ----------------------------------------------------------------------------- tarski-bfs
+
+
+def _tarski_bfs(task: Task, timeout: float | None, options: dict) -> Plan:
+    from tarski.grounding import NaiveGroundingStrategy
+
+    from planshape.atoms import make_atom
+    from planshape.planning.readers import _read_tarski
+    from planshape.planning.search import breadth_first_plan, encode_task
+
+    start = time.perf_counter()
+    problem = _read_tarski(task.domain_path, task.problem_path)
+    bindings = NaiveGroundingStrategy(problem).ground_actions()
+    names = {
+        make_atom(action, (str(c.name) for c in binding)) for action, combos in bindings.items() for binding in combos
+    }
+    # tarski enumerates every type-consistent binding; the task's relaxed-reachable ones are the useful subset.
+    actions = [a for name, a in task.actions.items() if name in names]
+    bt = encode_task(task, actions)
+    remaining = None
+    if timeout is not None:
+        remaining = timeout - (time.perf_counter() - start)
+        if remaining <= 0:
+            raise PlannerTimeoutError(
+                f"tarski-bfs used its {timeout:g} s reading and grounding {task.name}; raise the timeout"
+            )
+    steps = breadth_first_plan(bt, timeout=remaining)
+    status = SATISFICING if task.uses_costs else OPTIMAL
+    return make_plan(task, [bt.actions[k] for k in steps], backend="tarski-bfs", status=status,
+                     wall_time=time.perf_counter() - start)
+
+
+register_backend(
+    Backend(
+        name="tarski-bfs",
+        description="tarski's grounding, then breadth-first search (optimal in plan length)",
+        optimal=True,
+        requires=("tarski",),
+        install_hint="pip install tarski  (it is a dependency of planshape; reinstall planshape)",
+        solver=_tarski_bfs,
+    )
+)
+
+
+# ----------------------------------------------------------------------------- file
+
+
+def _file(task: Task, timeout: float | None, options: dict) -> Plan:
+    from planshape.planning.plan_file import read_plan
+
+    path = options.get("plan_file")
+    if path is None:
+        raise ConfigurationError("planner='file' needs plan_file=PATH (an IPC plan file)")
+    return read_plan(task, path)
+
+
+register_backend(
+    Backend(
+        name="file",
+        description="a plan file you bring (IPC format), validated step by step",
+        optimal=False,
+        requires=(),
+        install_hint="",
+        solver=_file,
+    )
+)

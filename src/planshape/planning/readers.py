@@ -1,0 +1,386 @@
+"""Reading PDDL with unified-planning (default) or tarski into one :class:`LiftedTask`.
+
+planshape's own checks (:mod:`planshape.planning.names`) run first, so malformed files and
+undefined names are reported with file, line and column whichever reader is chosen; what
+a reader still rejects afterwards is translated into :class:`~planshape.errors.PDDLError`
+naming the reader and its reason.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import re
+import warnings
+from pathlib import Path
+from typing import Any
+
+from planshape.atoms import make_atom
+from planshape.errors import ConfigurationError, PDDLError, UnsupportedPDDLError
+from planshape.planning.names import check_files
+from planshape.planning.task import ActionSchema, AtomTemplate, CostSpec, LiftedTask, Task, ground
+
+READERS = ("up", "tarski")
+_POSITION = re.compile(r"line:?\s*(\d+),?\s*col(?:umn)?:?\s*(\d+)", re.IGNORECASE)
+_TARSKI_POSITION = re.compile(r"line (\d+):(\d+)")
+
+
+def load_task(domain: str | Path, problem: str | Path, *, reader: str = "up") -> Task:
+    """Read a PDDL domain and problem into a ground :class:`~planshape.planning.task.Task`.
+
+    Args:
+        domain: path of the domain file.
+        problem: path of the problem file.
+        reader: ``"up"`` (unified-planning, the default) or ``"tarski"``. Both give the
+            same ground task on the STRIPS fragment planshape supports.
+
+    Raises:
+        PDDLError: a malformed file or undefined name (with file, line, column), or a file
+            the chosen reader rejects (the message names the reader and says whether the
+            other one may accept it).
+        UnsupportedPDDLError: a feature outside STRIPS with typing, equality, and action costs.
+    """
+    if reader not in READERS:
+        raise ConfigurationError(f"reader must be one of {READERS}, got {reader!r}")
+    domain, problem = str(domain), str(problem)
+    for path in (domain, problem):
+        if not Path(path).is_file():
+            raise PDDLError("file not found" + ("" if Path(path).suffix else " (PDDL files end in .pddl)"), path=path)
+    check_files(domain, problem)
+    try:
+        if reader == "up":
+            up_problem = _read_up(domain, problem)
+            lifted = _lift_up(up_problem, domain, problem)
+            return ground(lifted, reader="up", domain_path=domain, problem_path=problem, up_problem=up_problem)
+        lifted = _lift_tarski(_read_tarski(domain, problem), domain, problem)
+        return ground(lifted, reader="tarski", domain_path=domain, problem_path=problem)
+    except UnsupportedPDDLError:
+        raise
+    except PDDLError as exc:
+        raise _with_other_reader(exc, reader, domain, problem) from None
+
+
+def _with_other_reader(exc: PDDLError, reader: str, domain: str, problem: str) -> PDDLError:
+    """Say whether the other reader accepts the files, so the user knows which one to use."""
+    other = "tarski" if reader == "up" else "up"
+    try:
+        if other == "up":
+            _read_up(domain, problem)
+        else:
+            _read_tarski(domain, problem)
+    except PDDLError as second:
+        hint = f"; {_LABEL[other]} rejects it too: {second.args[0]}"
+    else:
+        hint = f"; {_LABEL[other]} accepts it: use reader={other!r}"
+    err = PDDLError(exc.reason + hint, path=exc.path, line=exc.line, column=exc.column)
+    return err
+
+
+_LABEL = {"up": "unified-planning's reader", "tarski": "tarski's reader"}
+
+
+def read_up_problem(domain: str, problem: str) -> Any:
+    """The unified-planning problem of two files (for the UP planner backends)."""
+    return _read_up(str(domain), str(problem))
+
+
+# ----------------------------------------------------------------------------- unified-planning
+
+
+def _read_up(domain: str, problem: str) -> Any:
+    from unified_planning.io import PDDLReader
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return PDDLReader().parse_problem(domain, problem)
+    except Exception as exc:  # UP raises pyparsing, SyntaxError, KeyError, UPException...
+        message = str(exc).strip() or type(exc).__name__
+        line = getattr(exc, "lineno", None)
+        column = getattr(exc, "col", None)
+        m = _POSITION.search(message)
+        if line is None and m:
+            line, column = int(m.group(1)), int(m.group(2))
+        raise PDDLError(
+            f"unified-planning's reader rejects this task: {message}",
+            path=_guess_file(domain, problem),
+            line=line,
+            column=column,
+        ) from None
+
+
+def _guess_file(domain: str, problem: str) -> str:
+    # UP does not say which file failed: parse the domain alone to tell.
+    from unified_planning.io import PDDLReader
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            PDDLReader().parse_problem(domain)
+    except Exception:
+        return domain
+    return problem
+
+
+def _up_term(node: Any) -> str:
+    if node.is_parameter_exp():
+        return "?" + node.parameter().name.lower()
+    if node.is_object_exp():
+        return node.object().name.lower()
+    if node.is_variable_exp():
+        return "?" + node.variable().name.lower()
+    raise UnsupportedPDDLError(f"unsupported term {node} (planshape handles objects and parameters)")
+
+
+def _up_atom(node: Any) -> AtomTemplate:
+    return node.fluent().name.lower(), tuple(_up_term(a) for a in node.args)
+
+
+def _up_conditions(node: Any, pre: list, distinct: list, equal: list, where: str) -> None:
+    if node.is_and():
+        for a in node.args:
+            _up_conditions(a, pre, distinct, equal, where)
+    elif node.is_fluent_exp():
+        pre.append(_up_atom(node))
+    elif node.is_equals():
+        equal.append(tuple(_up_term(a) for a in node.args))
+    elif node.is_not() and node.arg(0).is_equals():
+        distinct.append(tuple(_up_term(a) for a in node.arg(0).args))
+    elif node.is_bool_constant() and node.bool_constant_value():
+        pass
+    else:
+        raise UnsupportedPDDLError(
+            f"{where}: condition {node} is outside the STRIPS fragment planshape grounds "
+            "(positive atoms, equality and inequality only)"
+        )
+
+
+def _lift_up(up: Any, domain: str, problem: str) -> LiftedTask:
+    from unified_planning.model.metrics import MinimizeActionCosts
+
+    types: dict[str, str | None] = {"object": None}
+    for t in up.user_types:
+        father = t.father.name.lower() if t.father is not None else "object"
+        types[t.name.lower()] = father
+    objects = {o.name.lower(): (o.type.name.lower() if o.type.is_user_type() else "object") for o in up.all_objects}
+    predicates: dict[str, int] = {}
+    for f in up.fluents:
+        if f.type.is_bool_type():
+            predicates[f.name.lower()] = f.arity
+    costs: dict[str, Any] = {}
+    uses_costs = False
+    for metric in up.quality_metrics:
+        if isinstance(metric, MinimizeActionCosts):
+            uses_costs = True
+            costs = {a.name: metric.get_action_cost(a) for a in up.actions}
+        else:
+            raise UnsupportedPDDLError(f"metric {metric} is not supported (only minimize total-cost)", path=problem)
+    actions = []
+    for a in up.actions:
+        where = f"action {a.name}"
+        if not hasattr(a, "preconditions"):
+            raise UnsupportedPDDLError(f"{where}: only instantaneous actions are supported", path=domain)
+        pre: list = []
+        distinct: list = []
+        equal: list = []
+        for c in a.preconditions:
+            _up_conditions(c, pre, distinct, equal, where)
+        add, delete = [], []
+        for e in a.effects:
+            if e.is_conditional() or e.is_forall():
+                raise UnsupportedPDDLError(f"{where}: conditional and universal effects are not supported",
+                                           path=domain)
+            if not e.fluent.type.is_bool_type():
+                continue  # numeric effects: total-cost is read from the metric
+            value = e.value
+            (add if value.is_true() else delete).append(_up_atom(e.fluent))
+        cost = CostSpec()
+        if uses_costs:
+            expr = costs.get(a.name)
+            cost = _up_cost(expr, where, domain)
+        actions.append(
+            ActionSchema(
+                name=a.name.lower(),
+                parameters=tuple(("?" + p.name.lower(), p.type.name.lower() if p.type.is_user_type() else "object")
+                                 for p in a.parameters),
+                pre=tuple(pre),
+                add=tuple(add),
+                delete=tuple(delete),
+                cost=cost,
+                distinct=tuple(distinct),
+                equal=tuple(equal),
+            )
+        )
+    init: set[str] = set()
+    numeric: dict[tuple[str, tuple[str, ...]], float] = {}
+    for k, v in up.explicit_initial_values.items():
+        if not k.is_fluent_exp():
+            continue
+        name = k.fluent().name.lower()
+        args = tuple(_up_term(x) for x in k.args)
+        if v.is_bool_constant():
+            if v.bool_constant_value():
+                init.add(make_atom(name, args))
+        elif v.is_int_constant() or v.is_real_constant():
+            numeric[(name, args)] = float(v.constant_value())
+    goal: list = []
+    distinct: list = []
+    for g in up.goals:
+        _up_conditions(g, goal, distinct, [], "goal")
+    if distinct:
+        raise UnsupportedPDDLError("inequalities in the goal are not supported", path=problem)
+    return LiftedTask(
+        domain_name=_up_domain_name(up, domain),
+        problem_name=up.name.lower(),
+        type_parents=types,
+        objects=objects,
+        predicates=predicates,
+        actions=actions,
+        init=frozenset(init),
+        goal=frozenset(make_atom(p, args) for p, args in goal),
+        numeric_init=numeric,
+        uses_costs=uses_costs,
+    )
+
+
+def _up_domain_name(up: Any, domain: str) -> str:
+    from planshape.planning.names import check_domain
+
+    return check_domain(domain).name
+
+
+def _up_cost(expr: Any, where: str, domain: str) -> CostSpec:
+    if expr is None:
+        return CostSpec(constant=0.0)
+    if expr.is_int_constant() or expr.is_real_constant():
+        return CostSpec(constant=float(expr.constant_value()))
+    if expr.is_fluent_exp():
+        return CostSpec(function=expr.fluent().name.lower(), terms=tuple(_up_term(a) for a in expr.args))
+    raise UnsupportedPDDLError(f"{where}: cost {expr} must be a number or a static function", path=domain)
+
+
+# ----------------------------------------------------------------------------- tarski
+
+
+def _read_tarski(domain: str, problem: str) -> Any:
+    from tarski.io import PDDLReader
+
+    reader = PDDLReader(raise_on_error=True, strict_with_requirements=False)
+    for path, parse in ((domain, reader.parse_domain), (problem, reader.parse_instance)):
+        sink = io.StringIO()
+        try:
+            with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                parse(path)
+        except Exception as exc:
+            message = str(exc).strip() or type(exc).__name__
+            m = _TARSKI_POSITION.search(message)
+            line, column = (int(m.group(1)), int(m.group(2)) + 1) if m else (None, None)
+            raise PDDLError(
+                f"tarski's reader rejects this file: {message}", path=path, line=line, column=column
+            ) from None
+    return reader.problem
+
+
+def _tarski_term(t: Any) -> str:
+    from tarski.syntax import Constant, Variable
+
+    if isinstance(t, Variable):
+        return t.symbol.lower() if t.symbol.startswith("?") else "?" + t.symbol.lower()
+    if isinstance(t, Constant):
+        return str(t.name).lower()
+    raise UnsupportedPDDLError(f"unsupported term {t}")
+
+
+def _tarski_conditions(f: Any, pre: list, distinct: list, equal: list, where: str) -> None:
+    from tarski.syntax import Atom, CompoundFormula, Connective, Tautology
+
+    if isinstance(f, Tautology):
+        return
+    if isinstance(f, CompoundFormula) and f.connective == Connective.And:
+        for sub in f.subformulas:
+            _tarski_conditions(sub, pre, distinct, equal, where)
+        return
+    if isinstance(f, Atom):
+        name = f.predicate.name
+        sym = getattr(name, "value", name)
+        if sym == "=":
+            equal.append(tuple(_tarski_term(t) for t in f.subterms))
+        elif sym == "!=":
+            distinct.append(tuple(_tarski_term(t) for t in f.subterms))
+        else:
+            pre.append((str(sym).lower(), tuple(_tarski_term(t) for t in f.subterms)))
+        return
+    if isinstance(f, CompoundFormula) and f.connective == Connective.Not:
+        sub = f.subformulas[0]
+        if isinstance(sub, Atom) and getattr(sub.predicate.name, "value", sub.predicate.name) == "=":
+            distinct.append(tuple(_tarski_term(t) for t in sub.subterms))
+            return
+    raise UnsupportedPDDLError(
+        f"{where}: condition {f} is outside the STRIPS fragment planshape grounds "
+        "(positive atoms, equality and inequality only)"
+    )
+
+
+def _lift_tarski(p: Any, domain: str, problem: str) -> LiftedTask:
+    from tarski.fstrips import AddEffect, DelEffect
+    from tarski.syntax import Atom
+
+    lang = p.language
+    builtin = {"Real", "Integer", "Natural", "number"}
+    types: dict[str, str | None] = {"object": None}
+    for sort, parent in lang.immediate_parent.items():
+        if sort.name in builtin or sort.name == "object":
+            continue
+        types[sort.name.lower()] = parent.name.lower() if parent is not None else "object"
+    objects = {c.name.lower(): c.sort.name.lower() for c in lang.constants() if c.sort.name not in builtin}
+    predicates = {
+        str(x.name).lower(): x.arity for x in lang.predicates if not getattr(x, "builtin", False)
+    }
+    actions = []
+    for a in p.actions.values():
+        where = f"action {a.name}"
+        pre: list = []
+        distinct: list = []
+        equal: list = []
+        _tarski_conditions(a.precondition, pre, distinct, equal, where)
+        add, delete = [], []
+        cost = CostSpec()
+        for e in a.effects:
+            if isinstance(e, AddEffect | DelEffect):
+                if str(e.condition) not in ("T", "True", "⊤") and type(e.condition).__name__ != "Tautology":
+                    raise UnsupportedPDDLError(f"{where}: conditional effects are not supported", path=domain)
+                atom = (str(e.atom.predicate.name).lower(), tuple(_tarski_term(t) for t in e.atom.subterms))
+                (add if isinstance(e, AddEffect) else delete).append(atom)
+            elif type(e).__name__ in ("IncreaseEffect", "FunctionalEffect"):
+                continue
+            else:
+                raise UnsupportedPDDLError(f"{where}: effect {e} is not supported", path=domain)
+        actions.append(
+            ActionSchema(
+                name=a.name.lower(),
+                parameters=tuple((_tarski_term(v), v.sort.name.lower()) for v in a.parameters),
+                pre=tuple(pre),
+                add=tuple(add),
+                delete=tuple(delete),
+                cost=cost,
+                distinct=tuple(distinct),
+                equal=tuple(equal),
+            )
+        )
+    init = set()
+    for atom in p.init.as_atoms():
+        if isinstance(atom, Atom):
+            init.add(make_atom(str(atom.predicate.name), (_tarski_term(t) for t in atom.subterms)))
+    goal: list = []
+    _tarski_conditions(p.goal, goal, [], [], "goal")
+    return LiftedTask(
+        domain_name=str(p.domain_name).lower(),
+        problem_name=str(p.name).lower(),
+        type_parents=types,
+        objects=objects,
+        predicates=predicates,
+        actions=actions,
+        init=frozenset(init),
+        goal=frozenset(make_atom(pr, args) for pr, args in goal),
+    )

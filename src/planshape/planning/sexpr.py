@@ -1,0 +1,121 @@
+"""A small PDDL s-expression reader that keeps line and column of every token.
+
+The PDDL readers planshape relies on (unified-planning, tarski) report errors in
+different shapes, some without a position. This module gives planshape its own view of
+the file so that every error can name file, line and column; it is not a second PDDL
+semantics, only the tree the checks in :mod:`planshape.planning.names` walk over.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from planshape.errors import PDDLError
+
+
+@dataclass
+class Token:
+    """An atom of the s-expression with its 1-based position."""
+
+    text: str
+    line: int
+    column: int
+
+
+@dataclass
+class SList:
+    """A parenthesised list with the position of its opening parenthesis."""
+
+    items: list[SList | Token] = field(default_factory=list)
+    line: int = 0
+    column: int = 0
+
+    def head(self) -> str | None:
+        """The lower-cased first token, if the list starts with one."""
+        if self.items and isinstance(self.items[0], Token):
+            return self.items[0].text.lower()
+        return None
+
+
+def parse_sexpr(path: str | Path) -> SList:
+    """Read a PDDL file into its top-level s-expression.
+
+    Raises:
+        PDDLError: unbalanced parentheses, or text outside the top-level expression.
+    """
+    path = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8", errors="replace")
+    except FileNotFoundError:
+        raise PDDLError("file not found", path=path) from None
+    except OSError as exc:
+        raise PDDLError(f"cannot read file: {exc.strerror}", path=path) from None
+    stack: list[SList] = []
+    top: list[SList] = []
+    i, line, col, n = 0, 1, 1, len(text)
+    while i < n:
+        ch = text[i]
+        if ch == "\n":
+            line, col, i = line + 1, 1, i + 1
+            continue
+        if ch.isspace():
+            i, col = i + 1, col + 1
+            continue
+        if ch == ";":
+            while i < n and text[i] != "\n":
+                i += 1
+            continue
+        if ch == "(":
+            node = SList(line=line, column=col)
+            if stack:
+                stack[-1].items.append(node)
+            stack.append(node)
+            i, col = i + 1, col + 1
+            continue
+        if ch == ")":
+            if not stack:
+                raise PDDLError("unexpected ')': no expression is open here", path=path, line=line, column=col)
+            node = stack.pop()
+            if not stack:
+                top.append(node)
+            i, col = i + 1, col + 1
+            continue
+        start, start_col = i, col
+        while i < n and not text[i].isspace() and text[i] not in "();":
+            i += 1
+        col += i - start
+        token = Token(text[start:i], line, start_col)
+        if not stack:
+            raise PDDLError(
+                f"expected '(' to open the (define ...) expression, found {token.text!r}",
+                path=path,
+                line=line,
+                column=start_col,
+            )
+        stack[-1].items.append(token)
+    if stack:
+        opened = stack[-1]
+        raise PDDLError(
+            f"expected ')': the expression opened here is never closed (file ends at line {line})",
+            path=path,
+            line=opened.line,
+            column=opened.column,
+        )
+    if not top:
+        raise PDDLError("expected a (define ...) expression, the file holds none", path=path, line=1, column=1)
+    if len(top) > 1:
+        extra = top[1]
+        raise PDDLError(
+            "expected the end of the file after the (define ...) expression", path=path, line=extra.line,
+            column=extra.column,
+        )
+    root = top[0]
+    if root.head() != "define":
+        raise PDDLError(
+            f"expected (define ...), found ({root.head() or '(...)'} ...)",
+            path=path,
+            line=root.line,
+            column=root.column,
+        )
+    return root

@@ -1,0 +1,114 @@
+"""The potential interface: Φ over abstract states, composable by weighted sums.
+
+A potential is called with the abstract state z (a frozenset of canonical atoms) each
+time the agent enters a state, in order, so that potentials with memory (Fig. 1 of the
+paper) can keep it. ``reset()`` marks the start of an episode; ``reset_memory()`` forgets
+what is kept across episodes.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Iterable
+from numbers import Real
+
+from planshape.atoms import restrict
+from planshape.errors import ConfigurationError
+
+
+class Potential(ABC):
+    """Base class of potentials.
+
+    Attributes:
+        predicates: the predicates the potential reads (``None``: all it is given).
+        is_static: ``True`` when Φ(z) depends on z alone (no memory); the guarantees of
+            Ng, Harada & Russell (1999) hold for static potentials.
+        name: a short label.
+    """
+
+    predicates: frozenset[str] | None = None
+    is_static: bool = True
+    name: str = "potential"
+
+    def reset(self) -> None:  # noqa: B027 - a no-op is the right default for potentials without memory
+        """Start a new episode (potentials without memory ignore it)."""
+
+    def reset_memory(self) -> None:  # noqa: B027
+        """Forget what is kept across episodes (potentials without memory ignore it)."""
+
+    @abstractmethod
+    def __call__(self, z: frozenset[str]) -> float:
+        """Φ of the abstract state ``z`` the agent has just entered."""
+
+    def view(self, z: frozenset[str]) -> frozenset[str]:
+        """``z`` restricted to the predicates this potential reads."""
+        return restrict(z, self.predicates)
+
+    def info(self) -> dict:
+        """Extra per-step facts for the wrapper's ``info`` (e.g. the plan step)."""
+        return {}
+
+    def __add__(self, other: Potential) -> WeightedSum:
+        return WeightedSum([(1.0, self)]) + other
+
+    def __radd__(self, other: object) -> Potential:
+        if other == 0:  # sum([...]) starts from 0
+            return self
+        return NotImplemented
+
+    def __mul__(self, weight: float) -> WeightedSum:
+        if not isinstance(weight, Real):
+            return NotImplemented
+        return WeightedSum([(float(weight), self)])
+
+    __rmul__ = __mul__
+
+
+class WeightedSum(Potential):
+    """Φ(z) = Σ wᵢ Φᵢ(z): every term is called at every step, so each keeps its own memory."""
+
+    name = "weighted-sum"
+
+    def __init__(self, terms: Iterable[tuple[float, Potential]]) -> None:
+        self.terms: list[tuple[float, Potential]] = []
+        for w, p in terms:
+            if not isinstance(p, Potential):
+                raise ConfigurationError(f"a weighted sum takes (weight, Potential) pairs, got {p!r}")
+            if isinstance(p, WeightedSum):
+                self.terms.extend((w * w2, p2) for w2, p2 in p.terms)
+            else:
+                self.terms.append((float(w), p))
+        if not self.terms:
+            raise ConfigurationError("a weighted sum needs at least one term")
+        preds = [p.predicates for _, p in self.terms]
+        self.predicates = None if any(x is None for x in preds) else frozenset().union(*preds)
+        self.is_static = all(p.is_static for _, p in self.terms)
+
+    def __add__(self, other: Potential) -> WeightedSum:
+        if not isinstance(other, Potential):
+            return NotImplemented
+        return WeightedSum([*self.terms, (1.0, other)])
+
+    def reset(self) -> None:
+        """Reset every term."""
+        for _, p in self.terms:
+            p.reset()
+
+    def reset_memory(self) -> None:
+        """Reset every term's memory."""
+        for _, p in self.terms:
+            p.reset_memory()
+
+    def __call__(self, z: frozenset[str]) -> float:
+        """Σ wᵢ Φᵢ(z)."""
+        return float(sum(w * p(z) for w, p in self.terms))
+
+    def info(self) -> dict:
+        """The union of the terms' info."""
+        out: dict = {}
+        for _, p in self.terms:
+            out.update(p.info())
+        return out
+
+    def __repr__(self) -> str:
+        return " + ".join(f"{w:g}*{p!r}" for w, p in self.terms)
