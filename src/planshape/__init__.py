@@ -29,13 +29,17 @@ from planshape.planning import (
     solve,
     trajectory,
 )
-from planshape.potentials import PlanPotential, Potential, WeightedSum
-from planshape.wrappers.abstraction import Abstraction, from_info
+from planshape.potentials import POTENTIALS, PlanPotential, Potential, WeightedSum, build_potential
+from planshape.wrappers import Abstraction, ShapeReward, from_info, shape_env
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "POTENTIALS",
     "Abstraction",
+    "ShapeReward",
+    "build_potential",
+    "shape_env",
     "GroundAction",
     "Plan",
     "PlanPotential",

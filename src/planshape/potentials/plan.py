@@ -68,6 +68,7 @@ class PlanPotential(Potential):
             self._step[z] = i  # later occurrences overwrite: a repeated state keeps its last step
         self.scale = float(scale)
         self.strict = bool(strict)
+        self.is_static = self.strict  # the strict variant has no memory: Φ depends on z alone
         self.last = 0.0
         self.max: dict[frozenset[str], float] = {}
         self._current_step: int | None = None

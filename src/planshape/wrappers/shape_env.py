@@ -1,0 +1,90 @@
+"""``shape_env``: from a gymnasium env and two PDDL files to a shaped env, in one call."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+from planshape.errors import ConfigurationError
+from planshape.planning.backends import solve
+from planshape.planning.readers import load_task
+from planshape.potentials.base import Potential
+from planshape.potentials.registry import build_potential, get_potential_spec
+from planshape.wrappers.abstraction import Abstraction, AbstractionFn, as_abstraction
+from planshape.wrappers.shape_reward import ShapeReward, potential_from_spec
+
+
+def shape_env(
+    env: gym.Env,
+    domain: str | Path,
+    problem: str | Path,
+    *,
+    abstraction: Abstraction | AbstractionFn,
+    gamma: float,
+    potential: str | Potential | dict | list = "plan",
+    planner: str = "fast-downward-opt",
+    plan_file: str | Path | None = None,
+    scale: float | str = 1.0,
+    max_return: float | None = None,
+    timeout: float | None = 60.0,
+    reader: str = "up",
+    zero_terminal: bool = True,
+    ignore_unknown_atoms: bool = False,
+    **potential_options: Any,
+) -> ShapeReward:
+    """Shape ``env`` with a potential built from PDDL knowledge.
+
+    Reads the task, solves it (when the potential needs a plan), builds the potential and
+    wraps the env in :class:`ShapeReward`.
+
+    Args:
+        env: any gymnasium environment.
+        domain: the PDDL domain file.
+        problem: the PDDL problem file.
+        abstraction: maps ``(observation, info)`` to the true atoms of the abstract state.
+        gamma: the learner's discount (required: shaping keeps optimal policies only for it).
+        potential: a name from :data:`planshape.potentials.POTENTIALS` (``"plan"``,
+            ``"plan-strict"``, ``"mdp"``, ``"mdp-path"``, ``"goal-count"``, ``"composed"``), a
+            Potential object, or a weighted combination (``{"plan": 1.0, "goal-count": 0.5}``).
+        planner: the planner backend for plan potentials.
+        plan_file: an IPC plan file to use instead of planning.
+        scale: ω, a number or ``"auto"`` (needs ``max_return``).
+        max_return: the task's maximum return, for ``scale="auto"``.
+        timeout: planner time-out in seconds.
+        reader: the PDDL reader, ``"up"`` or ``"tarski"``.
+        zero_terminal: Φ = 0 at terminal states (see :class:`ShapeReward`).
+        ignore_unknown_atoms: drop atoms the task does not know instead of raising.
+        **potential_options: passed to the potential, e.g. ``count_predicates=["taken"]``.
+
+    Returns:
+        The wrapped env; ``env.potential``, ``env.task`` and ``env.plan`` are there to inspect.
+    """
+    if not isinstance(env, gym.Env):
+        raise ConfigurationError(f"env must be a gymnasium.Env, got {type(env).__name__}")
+    abstraction = as_abstraction(abstraction)
+    task = load_task(domain, problem, reader=reader)
+    predicates = abstraction.predicates if abstraction.predicates is not None else task.fluent_predicates
+    plan_cache: list = []
+
+    def get_plan():
+        if not plan_cache:
+            if plan_file is not None:
+                plan_cache.append(solve(task, "file", plan_file=plan_file))
+            else:
+                plan_cache.append(solve(task, planner, timeout=timeout))
+        return plan_cache[0]
+
+    def build(name: str) -> Potential:
+        spec = get_potential_spec(name)
+        plan = get_plan() if spec.needs_plan else None
+        return build_potential(name, task, plan, scale=scale, max_return=max_return, predicates=predicates,
+                               **potential_options)
+
+    pot = potential_from_spec(potential, build)
+    wrapped = ShapeReward(env, pot, gamma, abstraction=abstraction, task=task, zero_terminal=zero_terminal,
+                          ignore_unknown_atoms=ignore_unknown_atoms)
+    wrapped.task = task
+    wrapped.plan = plan_cache[0] if plan_cache else None
+    return wrapped
