@@ -23,8 +23,9 @@ import numpy as np
 from planshape.agents.common import DEFAULT_ALPHA, DEFAULT_GAMMA, check_rng, epsilon_greedy
 from planshape.errors import ConfigurationError
 
-#: Simulated updates per real step. Placeholder until calibrated against the paper's curves.
-DEFAULT_PLANNING_STEPS = 10
+#: Simulated updates per real step, calibrated against the paper's no-shaping Dyna-Q result (5.4 flags):
+#: n = 20 gave 5.2 (10 runs) and 5.0 (20 runs); see docs/reproduction.md for the table.
+DEFAULT_PLANNING_STEPS = 20
 
 
 class DynaQ:

@@ -1,0 +1,139 @@
+"""Figures in the style of the paper's: smoothed mean return (or steps) per episode, one line per shaping.
+
+All figures are PNGs drawn with matplotlib's Agg backend at ~100 dpi (small files).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from planshape.experiments.configs import ExperimentConfig
+from planshape.experiments.runner import load_run
+
+#: Moving-average window (episodes) of the curves; shorter runs use a tenth of their length.
+SMOOTH = 1000
+#: Points drawn per curve (the smoothed curve is subsampled to keep files small).
+POINTS = 800
+
+
+def _mean_curve(out: Path, c: ExperimentConfig, shaping: str, key: str) -> np.ndarray | None:
+    arrs = []
+    for r in range(c.runs):
+        a = load_run(out / "runs" / c.name / shaping / f"run{r}.npz")
+        if a is not None:
+            arrs.append(a[key].astype(np.float64))
+    return np.mean(arrs, axis=0) if arrs else None
+
+
+def smooth(y: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(episode, moving average)`` of ``y`` with a trailing window, subsampled to :data:`POINTS`."""
+    window = max(1, min(window, y.size))
+    c = np.concatenate([[0.0], np.cumsum(y)])
+    ma = (c[window:] - c[:-window]) / window
+    x = np.arange(window, y.size + 1)
+    idx = np.unique(np.linspace(0, ma.size - 1, min(POINTS, ma.size)).astype(int))
+    return x[idx], ma[idx]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def curve_plot(out: Path, c: ExperimentConfig, key: str, path: Path, title: str, ylabel: str) -> Path | None:
+    """One line per shaping of the mean-over-runs ``key`` per episode."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    drawn = False
+    for s in c.shapings:
+        y = _mean_curve(out, c, s, key)
+        if y is None:
+            continue
+        x, m = smooth(y, min(SMOOTH, max(1, y.size // 10)))
+        ax.plot(x, m, label=s, lw=1.2)
+        drawn = True
+    if not drawn:
+        plt.close(fig)
+        return None
+    ax.set_xlabel("episode")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    if key == "steps":
+        ax.set_yscale("log")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def visits_plot(out: Path, c: ExperimentConfig, path: Path, run: int = 0) -> Path | None:
+    """Fig. 4: entries per abstract state in the first recorded episodes, plan vs mdp (run ``run``)."""
+    data = {}
+    for s in ("plan", "mdp"):
+        a = load_run(out / "runs" / c.name / s / f"run{run}.npz")
+        if a is None or "entries" not in a:
+            return None
+        data[s] = a["entries"]
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7.0, 3.6))
+    z = np.flatnonzero((data["plan"] > 0) | (data["mdp"] > 0))
+    # Order states by plan entries so the plan's path stands out on the left, as in Fig. 4.
+    z = z[np.argsort(-data["plan"][z], kind="stable")]
+    x = np.arange(z.size)
+    ax.bar(x - 0.2, data["plan"][z], width=0.4, label=f"plan ({int((data['plan'] > 0).sum())} states)")
+    ax.bar(x + 0.2, data["mdp"][z], width=0.4, label=f"mdp ({int((data['mdp'] > 0).sum())} states)")
+    ax.set_yscale("log")
+    ax.set_xlabel("abstract state (sorted by plan entries)")
+    ax.set_ylabel("entries")
+    ax.set_title(f"Fig. 4: abstract-state entries, first {c.record_episodes} episodes, SARSA run {run}", fontsize=10)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def make_plots(out: str | Path, configs: list[ExperimentConfig]) -> list[Path]:
+    """Every figure for the configs; returns the files written (into ``out/plots``)."""
+    out = Path(out)
+    plots = out / "plots"
+    written: list[Path | None] = []
+    for c in configs:
+        label = {"fig3": "fig3", "fig7": "fig7", "plan-too-long-sarsa": "fig8"}.get(c.name, c.name)
+        written.append(
+            curve_plot(
+                out,
+                c,
+                "env_return",
+                plots / f"{label}.png",
+                f"{c.figure}: {c.pair}, {c.learner}",
+                "mean return (moving average)",
+            )
+        )
+        if c.name == "fig3":
+            written.append(
+                curve_plot(
+                    out,
+                    c,
+                    "steps",
+                    plots / "fig6.png",
+                    "Fig. 6: steps per episode, SARSA",
+                    "steps per episode (moving average)",
+                )
+            )
+            if c.record_episodes:
+                written.append(visits_plot(out, c, plots / "fig4.png"))
+    return [p for p in written if p is not None]
+
+
+__all__ = ["make_plots", "smooth"]
