@@ -99,7 +99,7 @@ def test_sarsa_truncation_bootstraps() -> None:
 
 def test_dyna_model_and_planning() -> None:
     ag = DynaQ(3, 2, alpha=1.0, gamma=0.5, planning_steps=0, rng=np.random.default_rng(0))
-    assert DEFAULT_PLANNING_STEPS == 10 and DynaQ(2, 2).planning_steps == DEFAULT_PLANNING_STEPS
+    assert DynaQ(2, 2).planning_steps == DEFAULT_PLANNING_STEPS
     ag.q[1] = [3.0, 6.0]
     ag.begin_episode(0, 0.0)
     ag._a = 1  # force the action for a hand-checked update

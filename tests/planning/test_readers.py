@@ -5,7 +5,7 @@ import pytest
 
 import planshape
 from paths import CORPUS, FLAGS_DOMAIN, FLAGS_PROBLEM, PDDL
-from planshape import PDDLError, PlanshapeError, load_task
+from planshape import PDDLError, PlanshapeError, UnsupportedPDDLError, load_task
 
 
 def _pairs_in_pddl():
@@ -31,7 +31,13 @@ def _same(a, b):
 
 @pytest.mark.parametrize("domain,problem", list(_pairs_in_pddl()), ids=lambda p: Path(p).name)
 def test_readers_agree_on_project_pddl(domain, problem):
-    _same(load_task(domain, problem), load_task(domain, problem, reader="tarski"))
+    up = load_task(domain, problem)
+    if up.uses_costs:
+        # tarski drops action costs; planshape refuses rather than plan with wrong costs.
+        with pytest.raises(UnsupportedPDDLError, match="use reader='up'"):
+            load_task(domain, problem, reader="tarski")
+        return
+    _same(up, load_task(domain, problem, reader="tarski"))
 
 
 @pytest.mark.skipif(not CORPUS.is_dir(), reason="../shared/pddl-corpus is absent")

@@ -23,8 +23,9 @@ import numpy as np
 from planshape.agents.common import DEFAULT_ALPHA, DEFAULT_GAMMA, check_rng, epsilon_greedy
 from planshape.errors import ConfigurationError
 
-#: Simulated updates per real step, calibrated against the paper's no-shaping Dyna-Q result (5.4 flags):
-#: n = 20 gave 5.2 (10 runs) and 5.0 (20 runs); see docs/reproduction.md for the table.
+#: Simulated updates per real step, calibrated against the paper's no-shaping Dyna-Q result (5.4 flags).
+#: No n reproduces 5.4 exactly; n = 20 came closest (5.2 flags over 10 runs, 5.0 over 20), n = 10 gave 4.5
+#: and 4.55, within the run-to-run noise. Table: docs/reproduction.md.
 DEFAULT_PLANNING_STEPS = 20
 
 

@@ -326,6 +326,14 @@ def _lift_tarski(p: Any, domain: str, problem: str) -> LiftedTask:
     from tarski.fstrips import AddEffect, DelEffect
     from tarski.syntax import Atom
 
+    if getattr(p, "plan_metric", None) is not None or "action-costs" in {str(r).lstrip(":") for r in
+                                                                       getattr(p, "requirements", ())}:
+        # tarski parses (increase (total-cost) ...) but leaves it out of the actions' effects.
+        raise UnsupportedPDDLError(
+            "tarski's reader rejects this task for planshape: it drops the action costs (:action-costs); "
+            "use reader='up', which reads them",
+            path=domain,
+        )
     lang = p.language
     builtin = {"Real", "Integer", "Natural", "number"}
     types: dict[str, str | None] = {"object": None}

@@ -1,0 +1,55 @@
+"""``planshape generate``: random flag problems, and the cost-aware flag PDDL of a pair."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register the ``generate`` command and its ``flags`` / ``costs`` subcommands."""
+    p = sub.add_parser(
+        "generate",
+        help="generate PDDL: random flag problems, or cost-aware flag tasks of a maze",
+        description="Generate PDDL files. 'flags' writes a random solvable problem for pddl/flags/domain.pddl; "
+        "'costs' writes the cost-aware domain and problem of a pair's maze (moves between key points cost "
+        "their low-level BFS distance).",
+    )
+    kinds = p.add_subparsers(dest="kind", metavar="KIND")
+    f = kinds.add_parser("flags", help="a random flag problem (connected doors, flags, start, goal)")
+    f.add_argument("--areas", type=int, required=True, help="number of areas")
+    f.add_argument("--flags", type=int, required=True, help="number of flags")
+    f.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
+    f.add_argument("--extra-doors", type=int, help="doors beyond the spanning tree (default: areas // 4)")
+    f.add_argument("--out", metavar="FILE", help="write here instead of standard output")
+    f.set_defaults(func=run_flags)
+    c = kinds.add_parser("costs", help="the cost-aware flag domain and problem of a pair's maze")
+    c.add_argument("pair", nargs="?", default="correct", help="pair name (default: %(default)s)")
+    c.add_argument("--out", default=".", help="output folder (default: the current folder)")
+    c.set_defaults(func=run_costs)
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+
+
+def run_flags(args: argparse.Namespace) -> int:
+    """Run ``planshape generate flags``."""
+    from planshape.planning.generate import generate_flags_problem
+
+    text = generate_flags_problem(args.areas, args.flags, args.seed, extra_doors=args.extra_doors)
+    if args.out:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text, encoding="utf-8")
+        print(f"wrote {out} ({args.areas} areas, {args.flags} flags, seed {args.seed})", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def run_costs(args: argparse.Namespace) -> int:
+    """Run ``planshape generate costs``."""
+    from planshape.experiments.costs import write_cost_pddl
+
+    dom, prob = write_cost_pddl(args.pair, args.out)
+    print(f"wrote {dom} and {prob}")
+    return 0
