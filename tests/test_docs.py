@@ -21,3 +21,15 @@ def test_shaping_a_new_environment_example_runs(capsys):
     out = capsys.readouterr().out
     assert "move(row0,row1)" in out
     assert "1 0.0 0.3167" in out
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_readme_example_runs(tmp_path, monkeypatch):
+    readme = (DOCS.parent / "README.md").read_text()
+    block = re.findall(r"```python\n(.*?)```", readme, flags=re.S)[0]
+    monkeypatch.chdir(tmp_path)  # relative PDDL paths resolve to the shipped files
+    namespace: dict = {}
+    exec(block, namespace)
+    env = namespace["env"]
+    _, info = env.reset(seed=0)
+    assert info["plan_step"] == 0 and env.plan.length == 16

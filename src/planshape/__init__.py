@@ -1,5 +1,7 @@
 """planshape: plan-based reward shaping for reinforcement learning."""
 
+# Importing planshape registers the flag-maze ids with gymnasium ("planshape/FlagMaze-v0", ...).
+from planshape import envs
 from planshape.atoms import canonical, canonical_set
 from planshape.errors import (
     AbstractionError,
@@ -71,4 +73,5 @@ __all__ = [
     "UnsolvableError",
     "UnsupportedPDDLError",
     "__version__",
+    "envs",
 ]

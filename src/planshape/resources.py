@@ -33,3 +33,17 @@ def pddl_path(relative: str) -> Path:
 def domains_path(relative: str) -> Path:
     """Absolute path of a file under the shipped ``domains/`` folder."""
     return data_root() / "domains" / relative
+
+
+def resolve(path: str | Path) -> Path:
+    """``path`` itself when it exists, else the shipped file of that relative path (if any).
+
+    So ``load_task("pddl/flags/domain.pddl", ...)`` works from the repository and from any
+    folder after ``pip install planshape``. A path found in neither place is returned
+    unchanged, for the caller's "file not found" error.
+    """
+    p = Path(path)
+    if p.exists() or p.is_absolute():
+        return p
+    shipped = data_root() / p
+    return shipped if shipped.exists() else p

@@ -137,9 +137,23 @@ def paper_like() -> dict:
 
 def test_verdicts_paper_like():
     vs = verdicts(paper_like())
-    assert len(vs) == 12
+    assert len(vs) == 13  # the paper's 12 claims and the cost-aware row
     got = {v.number: v.verdict for v in vs}
-    assert got == {i: AGREES for i in range(1, 13)}, {v.number: (v.verdict, v.explanation) for v in vs}
+    assert got == {**{i: AGREES for i in range(1, 13)}, 13: "not run"}, {v.number: (v.verdict, v.explanation)
+                                                                         for v in vs}
+
+
+def test_cost_aware_row():
+    d = paper_like()
+    d[("wrong-sequence-cost-aware-sarsa", "cost-aware")] = st(600, 6, steps=76)
+    d[("wrong-sequence-cost-aware-dyna", "cost-aware")] = st(600, 6, steps=75)
+    d[("cost-aware-sarsa", "cost-aware")] = st(300, 3)
+    d[("cost-aware-dyna", "cost-aware")] = st(600, 6)
+    d[("fig7", "plan")] = st(600, 6)
+    v = verdicts(d)[-1]
+    assert v.number == 13 and v.verdict == AGREES, v
+    d[("wrong-sequence-cost-aware-sarsa", "cost-aware")] = st(600, 6, steps=90)  # longer than the given plan
+    assert verdicts(d)[-1].verdict == "partly"
 
 
 def test_verdicts_disagree_and_partly():

@@ -26,14 +26,7 @@ def write_json_atomic(path: str | Path, data: Any) -> None:
 
 
 def resolve_data_file(arg: str) -> str:
-    """A path as given, or, when it does not exist, the shipped file of that relative path.
+    """A path as given, or, when it does not exist, the shipped file of that relative path."""
+    from planshape.resources import resolve
 
-    So ``planshape plan pddl/flags/domain.pddl pddl/flags/problem.pddl`` works from the
-    repository and from any folder after a plain ``pip install``.
-    """
-    from planshape.resources import data_root
-
-    if Path(arg).exists():
-        return arg
-    shipped = data_root() / arg
-    return str(shipped) if shipped.exists() else arg
+    return str(resolve(arg))

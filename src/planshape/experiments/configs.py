@@ -34,6 +34,9 @@ SHAPING_POTENTIALS: dict[str, str | None] = {
     "flags": "goal-count",
     "composed": "composed",
     "mdp-path": "mdp-path",
+    # Beyond the paper: Fig. 1 over a cost-aware plan whose step values are low-level distances
+    # (planshape.experiments.costs); not a registry potential, the runner builds it.
+    "cost-aware": "cost-aware",
 }
 #: The paper's five shaping options (Section V).
 FIVE: tuple[str, ...] = ("none", "plan", "mdp", "flags", "composed")
@@ -136,6 +139,10 @@ def default_configs() -> dict[str, ExperimentConfig]:
         *_both("missing-goal", "VII-B3", "missing-goal"),
         *_both("wrong-sequence", "VII-B4", "wrong-sequence"),
         *_both("mdp-path", "VII-A1 proposal", "correct", shapings=("mdp-path",)),
+        # Beyond the paper (issue 6): plans that know the low-level cost of abstract actions.
+        *_both("cost-aware", "beyond the paper: cost-aware plan", "correct", shapings=("cost-aware",)),
+        *_both("wrong-sequence-cost-aware", "beyond the paper: cost-aware plan", "wrong-sequence",
+               shapings=("cost-aware",)),
     ]
     return {c.name: c for c in configs}
 
@@ -151,6 +158,8 @@ ALIASES: dict[str, tuple[str, ...]] = {
     "missing-goal": ("missing-goal-sarsa", "missing-goal-dyna"),
     "wrong-sequence": ("wrong-sequence-sarsa", "wrong-sequence-dyna"),
     "mdp-path": ("mdp-path-sarsa", "mdp-path-dyna"),
+    "cost-aware": ("cost-aware-sarsa", "cost-aware-dyna", "wrong-sequence-cost-aware-sarsa",
+                   "wrong-sequence-cost-aware-dyna"),
 }
 
 

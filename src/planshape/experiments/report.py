@@ -502,8 +502,45 @@ def _c12(d: Data) -> Verdict:
 
 #: The claims' rules, in order (the numbering of the report).
 RULES: list[Rule] = [_c1, _c2, _c3, _c4, _c5, _c6, _c7, _c8, _c9, _c10, _c11, _c12]
-#: Extra rows (e.g. a cost-aware plan); each a rule over the same data.
-EXTRA_RULES: list[Rule] = []
+def _c13(d: Data) -> Verdict:
+    rule = (
+        "beyond the paper, so the verdict is about our expectation: on the wrong-sequence world, Fig. 1 over the "
+        "cost-aware plan collects six flags in shorter routes than the given B, A, C, E, F, D plan "
+        f"(mean final steps < plan shaping's and < {WRONG_SEQUENCE_PLAN_STEPS}), for each learner; on the correct "
+        "world it does as well as the Fig. 5 plan (return within 30). agrees if all hold; partly if some; "
+        "else disagrees"
+    )
+    v = Verdict(
+        13,
+        "Beyond the paper: a plan that knows the low-level cost repairs the wrong sequence",
+        "not in the paper (Sections VII-B4 and VIII name the cause: STRIPS plans ignore low-level costs)",
+        "",
+        NOT_RUN,
+        rule,
+    )
+    checks, parts = [], []
+    for learner, given, fig in (("sarsa", "wrong-sequence-sarsa", "fig3"), ("dyna", "wrong-sequence-dyna", "fig7")):
+        ws, base = (f"wrong-sequence-cost-aware-{learner}", "cost-aware"), (given, "plan")
+        if _need(d, ws, base):
+            x, b = d[ws], d[base]
+            checks.append(x.fl >= SIX and x.st < b.st and x.st < WRONG_SEQUENCE_PLAN_STEPS)
+            parts.append(f"wrong sequence {learner}: cost-aware {_desc(x)}; given plan {_desc(b)}")
+        ca, f5 = (f"cost-aware-{learner}", "cost-aware"), (fig, "plan")
+        if _need(d, ca, f5):
+            x, b = d[ca], d[f5]
+            checks.append(x.ret >= b.ret - 30)
+            parts.append(f"correct {learner}: cost-aware {_desc(x)}; Fig. 5 plan {_desc(b)}")
+    if not checks:
+        return v
+    v.measured = "; ".join(parts)
+    v.verdict = _grade(sum(checks), len(checks))
+    if v.verdict != AGREES:
+        v.explanation = f"{sum(checks)} of {len(checks)} checks hold."
+    return v
+
+
+#: Extra rows beyond the paper's claims; each a rule over the same data.
+EXTRA_RULES: list[Rule] = [_c13]
 
 
 def verdicts(d: Data) -> list[Verdict]:

@@ -132,16 +132,24 @@ def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = Non
     if cache is not None and key in cache:
         return cache[key]
     pair = get_pair(config.pair)
-    task, plan, plan_desc = plan_for(config)
-    pot = build_potential(
-        pot_name,
-        task,
-        plan,
-        scale=config.scale,
-        max_return=config.max_return,
-        predicates=("robot-in", "taken"),
-        count_predicates=("taken",),
-    )
+    if pot_name == "cost-aware":
+        from planshape.experiments.costs import cost_aware_plan
+
+        cap = cost_aware_plan(config.pair, config.planner, timeout=config.planner_timeout,
+                              max_return=config.max_return)
+        pot, plan = cap.potential, cap.plan
+        plan_desc = f"cost-aware {config.planner}, flags {' '.join(cap.flags)}, low-level cost {cap.cost:g}"
+    else:
+        task, plan, plan_desc = plan_for(config)
+        pot = build_potential(
+            pot_name,
+            task,
+            plan,
+            scale=config.scale,
+            max_return=config.max_return,
+            predicates=("robot-in", "taken"),
+            count_predicates=("taken",),
+        )
     tables = tabulate(pot, load_map(pair.map_name), config.gamma, config.zero_terminal)
     info = {
         "potential": pot_name,

@@ -88,7 +88,9 @@ def read_plan(task: Task, path: str | Path) -> Plan:
         PlanValidationError: an action is inapplicable at its step (with the failing
             preconditions) or the goal does not hold at the end (with the unmet goal atoms).
     """
-    path = str(path)
+    from planshape.resources import resolve
+
+    path = str(resolve(path))
     start = time.perf_counter()
     try:
         text = Path(path).read_text(encoding="utf-8")

@@ -29,8 +29,9 @@ def load_task(domain: str | Path, problem: str | Path, *, reader: str = "up") ->
     """Read a PDDL domain and problem into a ground :class:`~planshape.planning.task.Task`.
 
     Args:
-        domain: path of the domain file.
-        problem: path of the problem file.
+        domain: path of the domain file (a relative path that does not exist here is also
+            looked up among the files shipped with planshape, e.g. ``pddl/flags/domain.pddl``).
+        problem: path of the problem file (looked up the same way).
         reader: ``"up"`` (unified-planning, the default) or ``"tarski"``. Both give the
             same ground task on the STRIPS fragment planshape supports.
 
@@ -42,7 +43,9 @@ def load_task(domain: str | Path, problem: str | Path, *, reader: str = "up") ->
     """
     if reader not in READERS:
         raise ConfigurationError(f"reader must be one of {READERS}, got {reader!r}")
-    domain, problem = str(domain), str(problem)
+    from planshape.resources import resolve
+
+    domain, problem = str(resolve(domain)), str(resolve(problem))
     for path in (domain, problem):
         if not Path(path).is_file():
             raise PDDLError("file not found" + ("" if Path(path).suffix else " (PDDL files end in .pddl)"), path=path)
