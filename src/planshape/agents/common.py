@@ -109,6 +109,55 @@ class TabularAgent(Protocol):
         ...
 
 
+class EpsilonGreedyLearner:
+    """What SARSA and Dyna-Q share: the Q table (initialised to 0) and epsilon-greedy acting.
+
+    Subclasses implement :meth:`update`, their own learning rule.
+
+    Args:
+        n_states: number of (discrete) states.
+        n_actions: number of (discrete) actions.
+        alpha: learning rate.
+        gamma: discount factor.
+        rng: the generator for every random decision (or a seed).
+
+    Attributes:
+        q: the ``float64[n_states, n_actions]`` action-value table.
+    """
+
+    def __init__(
+        self,
+        n_states: int,
+        n_actions: int,
+        alpha: float = DEFAULT_ALPHA,
+        gamma: float = DEFAULT_GAMMA,
+        rng: np.random.Generator | int | None = None,
+    ) -> None:
+        if n_states < 1 or n_actions < 1:
+            raise ConfigurationError(f"need n_states >= 1 and n_actions >= 1, got {n_states}, {n_actions}")
+        self.n_states = int(n_states)
+        self.n_actions = int(n_actions)
+        self.alpha = float(alpha)
+        self.gamma = float(gamma)
+        self.rng = check_rng(rng)
+        self.q = np.zeros((self.n_states, self.n_actions), dtype=np.float64)
+        self.epsilon = 0.0
+        self._s = -1
+        self._a = -1
+
+    def act(self, state: int, epsilon: float | None = None) -> int:
+        """Epsilon-greedy action in ``state`` (the current episode's epsilon by default)."""
+        eps = self.epsilon if epsilon is None else epsilon
+        return epsilon_greedy(self.q[state], eps, self.rng)
+
+    def begin_episode(self, state: int, epsilon: float) -> int:
+        """Start an episode in ``state``; return the first action."""
+        self.epsilon = float(epsilon)
+        self._s = int(state)
+        self._a = self.act(self._s)
+        return self._a
+
+
 @dataclass(frozen=True)
 class TrainResult:
     """Per-episode records of a training run (arrays of length ``episodes``).

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planshape.agents.common import DEFAULT_ALPHA, DEFAULT_GAMMA, check_rng, epsilon_greedy
+from planshape.agents.common import DEFAULT_ALPHA, DEFAULT_GAMMA, EpsilonGreedyLearner
 from planshape.errors import ConfigurationError
 
 #: Simulated updates per real step, calibrated against the paper's no-shaping Dyna-Q result (5.4 flags).
@@ -29,7 +29,7 @@ from planshape.errors import ConfigurationError
 DEFAULT_PLANNING_STEPS = 20
 
 
-class DynaQ:
+class DynaQ(EpsilonGreedyLearner):
     """Tabular Dyna-Q with Q-learning backups for real and simulated experience.
 
     Args:
@@ -55,37 +55,15 @@ class DynaQ:
         planning_steps: int = DEFAULT_PLANNING_STEPS,
         rng: np.random.Generator | int | None = None,
     ) -> None:
-        if n_states < 1 or n_actions < 1:
-            raise ConfigurationError(f"need n_states >= 1 and n_actions >= 1, got {n_states}, {n_actions}")
         if planning_steps < 0:
             raise ConfigurationError(f"planning_steps must be >= 0, got {planning_steps}")
-        self.n_states = int(n_states)
-        self.n_actions = int(n_actions)
-        self.alpha = float(alpha)
-        self.gamma = float(gamma)
+        super().__init__(n_states, n_actions, alpha=alpha, gamma=gamma, rng=rng)
         self.planning_steps = int(planning_steps)
-        self.rng = check_rng(rng)
-        self.q = np.zeros((self.n_states, self.n_actions), dtype=np.float64)
         self.model_reward = np.zeros((self.n_states, self.n_actions), dtype=np.float64)
         self.model_next = np.full((self.n_states, self.n_actions), -1, dtype=np.int64)
         self.model_terminal = np.zeros((self.n_states, self.n_actions), dtype=bool)
         self.seen = np.zeros((self.n_states * self.n_actions, 2), dtype=np.int64)
         self.n_seen = 0
-        self.epsilon = 0.0
-        self._s = -1
-        self._a = -1
-
-    def act(self, state: int, epsilon: float | None = None) -> int:
-        """Epsilon-greedy action in ``state`` (the current episode's epsilon by default)."""
-        eps = self.epsilon if epsilon is None else epsilon
-        return epsilon_greedy(self.q[state], eps, self.rng)
-
-    def begin_episode(self, state: int, epsilon: float) -> int:
-        """Start an episode in ``state``; return the first action."""
-        self.epsilon = float(epsilon)
-        self._s = int(state)
-        self._a = self.act(self._s)
-        return self._a
 
     def _backup(self, s: int, a: int, r: float, s2: int, terminal: bool) -> None:
         q = self.q

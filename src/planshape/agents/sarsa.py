@@ -14,13 +14,10 @@ shaped reward ``r_env + F(s, s')``. Randomness follows the contract of
 
 from __future__ import annotations
 
-import numpy as np
-
-from planshape.agents.common import DEFAULT_ALPHA, DEFAULT_GAMMA, check_rng, epsilon_greedy
-from planshape.errors import ConfigurationError
+from planshape.agents.common import EpsilonGreedyLearner
 
 
-class Sarsa:
+class Sarsa(EpsilonGreedyLearner):
     """Tabular SARSA with epsilon-greedy exploration and Q initialised to 0.
 
     Args:
@@ -33,38 +30,6 @@ class Sarsa:
     Attributes:
         q: the ``float64[n_states, n_actions]`` action-value table.
     """
-
-    def __init__(
-        self,
-        n_states: int,
-        n_actions: int,
-        alpha: float = DEFAULT_ALPHA,
-        gamma: float = DEFAULT_GAMMA,
-        rng: np.random.Generator | int | None = None,
-    ) -> None:
-        if n_states < 1 or n_actions < 1:
-            raise ConfigurationError(f"need n_states >= 1 and n_actions >= 1, got {n_states}, {n_actions}")
-        self.n_states = int(n_states)
-        self.n_actions = int(n_actions)
-        self.alpha = float(alpha)
-        self.gamma = float(gamma)
-        self.rng = check_rng(rng)
-        self.q = np.zeros((self.n_states, self.n_actions), dtype=np.float64)
-        self.epsilon = 0.0
-        self._s = -1
-        self._a = -1
-
-    def act(self, state: int, epsilon: float | None = None) -> int:
-        """Epsilon-greedy action in ``state`` (the current episode's epsilon by default)."""
-        eps = self.epsilon if epsilon is None else epsilon
-        return epsilon_greedy(self.q[state], eps, self.rng)
-
-    def begin_episode(self, state: int, epsilon: float) -> int:
-        """Start an episode in ``state``; return the first action."""
-        self.epsilon = float(epsilon)
-        self._s = int(state)
-        self._a = self.act(self._s)
-        return self._a
 
     def update(self, reward: float, next_state: int, terminated: bool, truncated: bool) -> int | None:
         """SARSA update for the last transition; the next action, or ``None`` if the episode ended."""
