@@ -137,10 +137,10 @@ def paper_like() -> dict:
 
 def test_verdicts_paper_like():
     vs = verdicts(paper_like())
-    assert len(vs) == 13  # the paper's 12 claims and the cost-aware row
+    assert len(vs) == 15  # the paper's 12 claims, the cost-aware row, claims 1-3 under two variants
     got = {v.number: v.verdict for v in vs}
-    assert got == {**{i: AGREES for i in range(1, 13)}, 13: "not run"}, {v.number: (v.verdict, v.explanation)
-                                                                         for v in vs}
+    expected = {**{i: AGREES for i in range(1, 13)}, 13: "not run", 14: "not run", 15: "not run"}
+    assert got == expected, {v.number: (v.verdict, v.explanation) for v in vs}
 
 
 def test_cost_aware_row():
@@ -150,10 +150,20 @@ def test_cost_aware_row():
     d[("cost-aware-sarsa", "cost-aware")] = st(300, 3)
     d[("cost-aware-dyna", "cost-aware")] = st(600, 6)
     d[("fig7", "plan")] = st(600, 6)
-    v = verdicts(d)[-1]
+    v = verdicts(d)[12]
     assert v.number == 13 and v.verdict == AGREES, v
     d[("wrong-sequence-cost-aware-sarsa", "cost-aware")] = st(600, 6, steps=90)  # longer than the given plan
-    assert verdicts(d)[-1].verdict == "partly"
+    assert verdicts(d)[12].verdict == "partly"
+
+
+def test_raw_terminal_row_reuses_claims_1_to_3():
+    d = paper_like()
+    for s in ("none", "plan", "mdp", "flags", "composed"):
+        d[("fig3-raw-terminal", s)] = d[("fig3", s)]
+    v = verdicts(d)[13]
+    assert v.number == 14 and v.verdict == AGREES, v
+    d[("fig3-raw-terminal", "mdp")] = st(700, 6)  # mdp best: claims 2 and 3 fail
+    assert verdicts(d)[13].verdict == "partly"
 
 
 def test_verdicts_disagree_and_partly():

@@ -133,6 +133,11 @@ def default_configs() -> dict[str, ExperimentConfig]:
         # episodes; recording is cheap, so every run records and run 0 is the paper's single run).
         ExperimentConfig("fig3", "Fig. 3, 4, 6", "correct", "sarsa", record_episodes=50),
         ExperimentConfig("fig7", "Fig. 7", "correct", "dyna_q"),
+        # The paper keeps the potential of terminal states; planshape zeroes it by default (Grzes 2017).
+        ExperimentConfig("fig3-raw-terminal", "Fig. 3 with the paper's raw terminal potential", "correct", "sarsa",
+                         zero_terminal=False),
+        # The paper's potentials are in plan steps (omega = 1); the default scales them to the return 600.
+        ExperimentConfig("fig3-unscaled", "Fig. 3 with unscaled potentials (omega = 1)", "correct", "sarsa", scale=1.0),
         ExperimentConfig("plan-too-long-sarsa", "Fig. 8, VII-B1 (SARSA)", "plan-too-long", "sarsa"),
         ExperimentConfig("plan-too-long-dyna", "VII-B1 (Dyna-Q)", "plan-too-long", "dyna_q"),
         *_both("impossible-transition", "VII-B2", "impossible-transition"),

@@ -539,8 +539,46 @@ def _c13(d: Data) -> Verdict:
     return v
 
 
+def _claims_1_to_3_on(number: int, config: str, title: str, paper: str, variant: str) -> Rule:
+    """A row that re-evaluates claims 1-3, by their own rules, on another SARSA config."""
+
+    def rule_fn(d: Data) -> Verdict:
+        rule = (
+            f"claims 1-3 re-evaluated, by their own rules, on SARSA runs {variant} (config {config}). "
+            "agrees if all three agree; partly if at least one does; else disagrees"
+        )
+        v = Verdict(number, title, paper, "", NOT_RUN, rule)
+        view = {("fig3", s): st for (c, s), st in d.items() if c == config}
+        sub = [_c1(view), _c2(view), _c3(view)]
+        if any(x.verdict == NOT_RUN for x in sub):
+            return v
+        v.measured = "; ".join(f"claim {x.number}: {x.verdict} ({x.measured})" for x in sub)
+        v.verdict = _grade(sum(x.verdict == AGREES for x in sub), 3)
+        if v.verdict != AGREES:
+            v.explanation = " ".join(f"Claim {x.number}: {x.explanation}" for x in sub if x.explanation)
+        return v
+
+    return rule_fn
+
+
+_c14 = _claims_1_to_3_on(
+    14,
+    "fig3-raw-terminal",
+    "Claims 1-3 again with the paper's raw terminal potential (SARSA)",
+    "the paper does not zero the potential of terminal states",
+    "with the paper's raw terminal potential (zero_terminal=False: Phi of the goal state is not zeroed)",
+)
+_c15 = _claims_1_to_3_on(
+    15,
+    "fig3-unscaled",
+    "Claims 1-3 again with unscaled potentials, omega = 1 (SARSA)",
+    "the paper scales the MDP potential so that neighbouring states differ by one, like plan steps",
+    "with omega = 1 (potentials in plan steps, not scaled to the maximum return 600)",
+)
+
+
 #: Extra rows beyond the paper's claims; each a rule over the same data.
-EXTRA_RULES: list[Rule] = [_c13]
+EXTRA_RULES: list[Rule] = [_c13, _c14, _c15]
 
 
 def verdicts(d: Data) -> list[Verdict]:
