@@ -616,6 +616,11 @@ def write_report(out: str | Path, configs: list[ExperimentConfig], extra: str = 
         if v.explanation:
             lines.append(f"- Why: {v.explanation}")
         lines.append("")
+    figures = sorted((out / "plots").glob("*.png")) if (out / "plots").is_dir() else []
+    if figures:
+        lines += ["## Figures", ""]
+        lines += [f"![{f.stem}](plots/{f.name})" for f in figures]
+        lines.append("")
     lines += ["## All experiments", ""]
     for c in configs:
         lines += [
