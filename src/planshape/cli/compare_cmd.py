@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planshape.cli.common import resolve_data_file, write_json_atomic
+from planshape.cli.common import resolve_data_file
+from planshape.fileio import write_json_atomic
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

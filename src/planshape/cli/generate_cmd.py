@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from planshape.fileio import write_text_atomic
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the ``generate`` command and its ``flags`` / ``costs`` subcommands."""
@@ -39,7 +41,7 @@ def run_flags(args: argparse.Namespace) -> int:
     if args.out:
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(text, encoding="utf-8")
+        write_text_atomic(out, text)
         print(f"wrote {out} ({args.areas} areas, {args.flags} flags, seed {args.seed})", file=sys.stderr)
     else:
         sys.stdout.write(text)

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from planshape.fileio import write_text_atomic
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the ``scale`` command."""
@@ -50,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     table = markdown_table(rows)
     csv_path = write_csv(rows, out / "scale.csv")
     md_path = out / "scale.md"
-    md_path.write_text(table, encoding="utf-8")
+    write_text_atomic(md_path, table)
     png = plot(rows, out / "scale.png", timeout=args.timeout)
     sys.stdout.write(table)
     sys.stdout.write(f"\nwrote {csv_path}, {md_path}, {png}\n")

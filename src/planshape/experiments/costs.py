@@ -43,6 +43,7 @@ import numpy as np
 from planshape.envs import get_pair, load_map
 from planshape.envs.maze_map import FlagMap
 from planshape.errors import ConfigurationError
+from planshape.fileio import write_text_atomic
 from planshape.planning import load_task, solve
 from planshape.planning.plan import Plan
 from planshape.potentials import PlanPotential
@@ -215,10 +216,10 @@ def write_cost_pddl(pair_name: str, out_dir: str | Path) -> tuple[Path, Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     dom = out / Path(COST_DOMAIN_FILE).name
-    dom.write_text(DOMAIN_COSTS_PDDL, encoding="utf-8")
+    write_text_atomic(dom, DOMAIN_COSTS_PDDL)
     prob_name = Path(COST_PROBLEM_FILES.get(pair_name, f"flags-costs/problem-{pair.map_name}.pddl")).name
     prob = out / prob_name
-    prob.write_text(cost_problem_pddl(load_map(pair.map_name), f"flags-costs-{pair.map_name}"), encoding="utf-8")
+    write_text_atomic(prob, cost_problem_pddl(load_map(pair.map_name), f"flags-costs-{pair.map_name}"))
     return dom, prob
 
 

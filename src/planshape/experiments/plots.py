@@ -11,6 +11,7 @@ import numpy as np
 
 from planshape.experiments.configs import ExperimentConfig
 from planshape.experiments.runner import load_run
+from planshape.fileio import write_atomic
 
 #: Moving-average window (episodes) of the curves; shorter runs use a tenth of their length.
 SMOOTH = 1000
@@ -70,7 +71,7 @@ def curve_plot(out: Path, c: ExperimentConfig, key: str, path: Path, title: str,
     ax.legend(fontsize=8)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
+    write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=100))
     plt.close(fig)
     return path
 
@@ -98,7 +99,7 @@ def visits_plot(out: Path, c: ExperimentConfig, path: Path, run: int = 0) -> Pat
     ax.legend(fontsize=8)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
+    write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=100))
     plt.close(fig)
     return path
 

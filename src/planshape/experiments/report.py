@@ -20,6 +20,7 @@ import numpy as np
 
 from planshape.experiments.configs import ExperimentConfig
 from planshape.experiments.runner import final_window, load_run
+from planshape.fileio import write_text_atomic
 
 SIX = 5.5
 AGREES, PARTLY, DISAGREES, NOT_RUN = "agrees", "partly", "disagrees", "not run"
@@ -636,11 +637,7 @@ def write_report(out: str | Path, configs: list[ExperimentConfig], extra: str = 
                 continue
             lines.append(f"| {s} | {st.n} | {_fmt(st)} | {_fmt(st, 'flags')} | {st.st:.1f} | {st.six}/{st.n} |")
         lines.append("")
-    path = out / "report.md"
-    tmp = path.with_suffix(".md.tmp")
-    tmp.write_text("\n".join(lines), encoding="utf-8")
-    tmp.replace(path)
-    return path
+    return write_text_atomic(out / "report.md", "\n".join(lines))
 
 
 __all__ = ["RULES", "EXTRA_RULES", "Stat", "Verdict", "collect", "t_interval", "verdicts", "write_report"]

@@ -16,13 +16,11 @@ exists, loads and matches the job (episodes and seed); anything else is (re)run.
 from __future__ import annotations
 
 import csv
-import json
 import os
 import platform
 import sys
-import tempfile
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from functools import cache
@@ -34,6 +32,7 @@ import numpy as np
 from planshape.errors import ConfigurationError
 from planshape.experiments.configs import SHAPING_POTENTIALS, ExperimentConfig, run_seed
 from planshape.experiments.engine import Learner, Shaping, World, run_engine
+from planshape.fileio import write_atomic, write_json_atomic
 
 #: Final performance is the mean over the last this-many episodes of a run.
 FINAL_WINDOW = 1000
@@ -214,20 +213,6 @@ def _world(map_name: str, max_episode_steps: int) -> World:
     return World.from_env(load_map(map_name), max_episode_steps=max_episode_steps)
 
 
-def _atomic_write(path: Path, write: Callable[[Any], None], suffix: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def run_job(job: Job, out: Path) -> dict[str, Any]:
     """Run one job and write its files; returns its summary row."""
     t0 = time.perf_counter()
@@ -248,8 +233,8 @@ def run_job(job: Job, out: Path) -> dict[str, Any]:
     path = job.path(out)
     meta = dict(job.meta, seconds=seconds, total_steps=int(res.steps.sum()), pid=os.getpid())
     # JSON first: the .npz is the completion marker, so a run with an .npz always has its JSON.
-    _atomic_write(path.with_suffix(".json"), lambda f: f.write(json.dumps(meta, indent=1).encode()), ".tmp")
-    _atomic_write(path, lambda f: np.savez(f, **arrays), ".tmp")
+    write_json_atomic(path.with_suffix(".json"), meta, indent=1)
+    write_atomic(path, lambda f: np.savez(f, **arrays))
     return summary_row(job, arrays, seconds)
 
 
@@ -316,7 +301,7 @@ def write_config_json(out: Path, configs: list[ExperimentConfig], base_seed: int
         "versions": versions(),
         **(extra or {}),
     }
-    _atomic_write(out / "config.json", lambda f: f.write(json.dumps(doc, indent=1).encode()), ".tmp")
+    write_json_atomic(out / "config.json", doc, indent=1)
 
 
 def write_summary(out: Path, rows: list[dict[str, Any]]) -> Path:
@@ -343,7 +328,7 @@ def write_summary(out: Path, rows: list[dict[str, Any]]) -> Path:
         w.writerows(rows)
         f.write(buf.getvalue().encode())
 
-    _atomic_write(out / "summary.csv", write, ".tmp")
+    write_atomic(out / "summary.csv", write)
     return out / "summary.csv"
 
 

@@ -10,6 +10,7 @@ abstract state, ``areas x 2**flags`` at worst.
 from __future__ import annotations
 
 import csv
+import io
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -17,6 +18,7 @@ from pathlib import Path
 
 from planshape.errors import StateLimitError
 from planshape.experiments.compare import _run_backend
+from planshape.fileio import write_atomic, write_text_atomic
 from planshape.planning import load_task
 from planshape.planning.generate import generate_flags_problem
 from planshape.resources import pddl_path
@@ -102,7 +104,7 @@ def run_scale(
         folder.mkdir(parents=True, exist_ok=True)
         for areas, flags in size_list:
             path = folder / f"problem-a{areas}-f{flags}-s{seed}.pddl"
-            path.write_text(generate_flags_problem(areas, flags, seed), encoding="utf-8")
+            write_text_atomic(path, generate_flags_problem(areas, flags, seed))
             task = load_task(pddl_path("flags/domain.pddl"), path)
             bound = areas << flags
             for name in planners:
@@ -128,14 +130,12 @@ def run_scale(
 
 def write_csv(rows: Sequence[ScaleRow], path: str | Path) -> Path:
     """Write the rows as CSV."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(ScaleRow.__dataclass_fields__))
-        w.writeheader()
-        for r in rows:
-            w.writerow(asdict(r))
-    return path
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=list(ScaleRow.__dataclass_fields__))
+    w.writeheader()
+    for r in rows:
+        w.writerow(asdict(r))
+    return write_text_atomic(path, buf.getvalue())
 
 
 def _cell(r: ScaleRow) -> str:
@@ -186,7 +186,7 @@ def plot(rows: Sequence[ScaleRow], path: str | Path, timeout: float | None = Non
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
+    write_atomic(path, lambda fh: fig.savefig(fh, format="png"))
     plt.close(fig)
     return path
 
