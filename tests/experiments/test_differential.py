@@ -32,8 +32,9 @@ def _potential(name, knowledge):
     task, plan = knowledge
     if name == "none":
         return None
+    extra = {"end_atoms": ["robot-in(roomd)"], "reward_per_atom": 100.0} if name == "mdp-return" else {}
     return build_potential(name, task, plan, scale="auto", max_return=600, predicates=PREDICATES,
-                           count_predicates=["taken"])
+                           count_predicates=["taken"], **extra)
 
 
 # Every registered potential with Φ(terminal) = 0, and the paper's raw terminal potential on two of them.

@@ -137,9 +137,9 @@ def paper_like() -> dict:
 
 def test_verdicts_paper_like():
     vs = verdicts(paper_like())
-    assert len(vs) == 15  # the paper's 12 claims, the cost-aware row, claims 1-3 under two variants
+    assert len(vs) == 16  # the paper's 12 claims and four rows beyond it
     got = {v.number: v.verdict for v in vs}
-    expected = {**{i: AGREES for i in range(1, 13)}, 13: "not run", 14: "not run", 15: "not run"}
+    expected = {**{i: AGREES for i in range(1, 13)}, **{i: "not run" for i in range(13, 17)}}
     assert got == expected, {v.number: (v.verdict, v.explanation) for v in vs}
 
 
@@ -187,3 +187,10 @@ def test_every_config_has_a_home():
     names = set(default_configs())
     assert {"fig3", "fig7", "plan-too-long-sarsa", "mdp-path-sarsa", "wrong-sequence-dyna"} <= names
     assert os.cpu_count()
+
+
+def test_mdp_return_row_swaps_the_mdp_shaping():
+    d = paper_like()
+    d[("fig3-mdp-return", "mdp-return")] = d[("fig3", "mdp")]
+    v = verdicts(d)[15]
+    assert v.number == 16 and v.verdict == AGREES, v

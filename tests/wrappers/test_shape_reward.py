@@ -58,7 +58,8 @@ def _optimal_policy(gamma, phi=None):
 @pytest.mark.parametrize("name", list(POTENTIALS))
 def test_static_potentials_keep_the_optimal_policy(corridor_task, name):
     plan = solve(corridor_task, "tarski-bfs")
-    pot = build_potential(name, corridor_task, plan, scale=3.0, predicates=ABS.predicates)
+    extra = {"end_atoms": ["in(left)"], "count_predicates": ["has-key"]} if name == "mdp-return" else {}
+    pot = build_potential(name, corridor_task, plan, scale=3.0, predicates=ABS.predicates, **extra)
     if not pot.is_static:
         pytest.skip(f"{name} has memory (Fig. 1); Ng et al.'s guarantee is for static potentials")
     phi = {(c, k): pot(ABS(None, {"cell": c, "key": k})) for c in range(6) for k in (0, 1)}
@@ -193,6 +194,20 @@ def test_mdp_enumeration_on_flags(flags_task):
     assert pot(frozenset({"robot-in(halla)"})) == 0
     with pytest.raises(StateLimitError, match="more than 100 states"):
         enumerate_abstract_states(flags_task, max_states=100)
+
+
+def test_mdp_return_values(flags_task):
+    preds = ["robot-in", "taken"]
+    pot = build_potential("mdp-return", flags_task, scale="auto", max_return=600, predicates=preds,
+                          end_atoms=["robot-in(roomd)"], count_predicates=["taken"], reward_per_atom=100.0)
+    everything = frozenset({"robot-in(roomd)"} | {f"taken(flag{x})" for x in "abcdef"})
+    assert pot(everything) == 600 and pot.scale == 1.0
+    # From z0 the best is to collect all six flags in 16 abstract steps, then end: 0.99**16 * 600.
+    assert pot(frozenset({"robot-in(halla)"})) == pytest.approx(0.99**16 * 600)
+    # Ending at once with flag D only (100) is worse than going on from roomD.
+    assert pot(frozenset({"robot-in(roomd)", "taken(flagd)"})) > 100
+    with pytest.raises(ConfigurationError, match="end_atoms"):
+        build_potential("mdp-return", flags_task, predicates=preds)
 
 
 def test_mdp_path_is_a_valid_optimal_plan(flags_task):

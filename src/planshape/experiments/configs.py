@@ -37,6 +37,8 @@ SHAPING_POTENTIALS: dict[str, str | None] = {
     # Beyond the paper: Fig. 1 over a cost-aware plan whose step values are low-level distances
     # (planshape.experiments.costs); not a registry potential, the runner builds it.
     "cost-aware": "cost-aware",
+    # Beyond the paper: the abstract MDP with the maze's own reward (ends in the goal area, 100 per flag).
+    "mdp-return": "mdp-return",
 }
 #: The paper's five shaping options (Section V).
 FIVE: tuple[str, ...] = ("none", "plan", "mdp", "flags", "composed")
@@ -138,6 +140,9 @@ def default_configs() -> dict[str, ExperimentConfig]:
                          zero_terminal=False),
         # The paper's potentials are in plan steps (omega = 1); the default scales them to the return 600.
         ExperimentConfig("fig3-unscaled", "Fig. 3 with unscaled potentials (omega = 1)", "correct", "sarsa", scale=1.0),
+        # Tests our explanation of claims 2-4: an abstract MDP that, like the maze, pays per flag on arrival.
+        ExperimentConfig("fig3-mdp-return", "Fig. 3, 4 with the abstract MDP of the maze's own reward", "correct",
+                         "sarsa", shapings=("mdp-return",), record_episodes=50),
         ExperimentConfig("plan-too-long-sarsa", "Fig. 8, VII-B1 (SARSA)", "plan-too-long", "sarsa"),
         ExperimentConfig("plan-too-long-dyna", "VII-B1 (Dyna-Q)", "plan-too-long", "dyna_q"),
         *_both("impossible-transition", "VII-B2", "impossible-transition"),

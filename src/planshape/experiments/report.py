@@ -578,8 +578,37 @@ _c15 = _claims_1_to_3_on(
 )
 
 
+def _c16(d: Data) -> Verdict:
+    rule = (
+        "claims 2-4 re-evaluated, by their own rules, with the mdp shaping replaced by the abstract MDP of the "
+        "maze's own reward (config fig3-mdp-return: the episode may end in roomD, 100 per flag, gamma 0.99; "
+        "the other shapings from fig3). agrees if all three agree; partly if at least one does; else disagrees. "
+        "This tests our explanation of claims 2-4, not a claim of the paper"
+    )
+    v = Verdict(
+        16,
+        "Claims 2-4 with an abstract MDP that pays per flag on arrival in roomD (SARSA)",
+        "the paper's abstract MDP rewards entering the abstract goal state; its exact form is not given",
+        "",
+        NOT_RUN,
+        rule,
+    )
+    view = {k: st for k, st in d.items() if k[0] == "fig3"}
+    if ("fig3-mdp-return", "mdp-return") not in d:
+        return v
+    view[("fig3", "mdp")] = d[("fig3-mdp-return", "mdp-return")]
+    sub = [_c2(view), _c3(view), _c4(view)]
+    if any(x.verdict == NOT_RUN for x in sub):
+        return v
+    v.measured = "; ".join(f"claim {x.number}: {x.verdict} ({x.measured})" for x in sub)
+    v.verdict = _grade(sum(x.verdict == AGREES for x in sub), 3)
+    if v.verdict != AGREES:
+        v.explanation = " ".join(f"Claim {x.number}: {x.explanation}" for x in sub if x.explanation)
+    return v
+
+
 #: Extra rows beyond the paper's claims; each a rule over the same data.
-EXTRA_RULES: list[Rule] = [_c13, _c14, _c15]
+EXTRA_RULES: list[Rule] = [_c13, _c14, _c15, _c16]
 
 
 def verdicts(d: Data) -> list[Verdict]:

@@ -31,7 +31,7 @@ import numpy as np
 
 from planshape.errors import ConfigurationError
 from planshape.experiments.configs import SHAPING_POTENTIALS, ExperimentConfig, run_seed
-from planshape.experiments.engine import Learner, Shaping, World, run_engine
+from planshape.experiments.engine import FLAG_REWARD, Learner, Shaping, World, run_engine
 from planshape.fileio import write_atomic, write_json_atomic
 
 #: Final performance is the mean over the last this-many episodes of a run.
@@ -140,6 +140,14 @@ def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = Non
         plan_desc = f"cost-aware {config.planner}, flags {' '.join(cap.flags)}, low-level cost {cap.cost:g}"
     else:
         task, plan, plan_desc = plan_for(config)
+        options: dict[str, Any] = {}
+        if pot_name == "mdp-return":
+            # The maze's own reward: the episode may end in the goal area, paid per flag taken.
+            options = {
+                "end_atoms": [a for a in task.goal if a.startswith("robot-in(")],
+                "reward_per_atom": FLAG_REWARD,
+                "mdp_gamma": config.gamma,
+            }
         pot = build_potential(
             pot_name,
             task,
@@ -148,6 +156,7 @@ def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = Non
             max_return=config.max_return,
             predicates=("robot-in", "taken"),
             count_predicates=("taken",),
+            **options,
         )
     tables = tabulate(pot, load_map(pair.map_name), config.gamma, config.zero_terminal)
     info = {

@@ -6,6 +6,7 @@ from planshape.potentials.mdp import (
     AbstractSpace,
     MDPPathPotential,
     MDPPotential,
+    MDPReturnPotential,
     enumerate_abstract_states,
     mdp_path,
 )
@@ -18,6 +19,7 @@ __all__ = [
     "GoalCountPotential",
     "MDPPathPotential",
     "MDPPotential",
+    "MDPReturnPotential",
     "PlanPotential",
     "Potential",
     "WeightedSum",

@@ -214,3 +214,95 @@ class MDPPathPotential(PlanPotential):
 
     def __repr__(self) -> str:
         return f"MDPPathPotential({self.max_step} steps, scale={self.scale:g})"
+
+
+def return_value_iteration(
+    successors: list[list[int]], end_reward: np.ndarray, gamma: float, *, tol: float = 1e-10
+) -> np.ndarray:
+    """Eq. 4 with the task's own reward: V(z) = max(end_reward[z], max_z' γ V(z')).
+
+    ``end_reward[z]`` is the reward of ending the episode in z (``nan`` where it cannot end);
+    moves between abstract states are free and discounted by ``gamma``.
+    """
+    n = len(successors)
+    src = np.fromiter((i for i, s in enumerate(successors) for _ in s), dtype=np.int64)
+    dst = np.fromiter((j for s in successors for j in s), dtype=np.int64)
+    can_end = ~np.isnan(end_reward)
+    end = np.where(can_end, end_reward, -np.inf)
+    v = end.copy()
+    while True:
+        best = np.full(n, -np.inf)
+        if len(src):
+            np.maximum.at(best, src, gamma * v[dst])
+        new = np.maximum(end, best)
+        if np.allclose(new, v, atol=tol, rtol=0, equal_nan=False) and np.array_equal(np.isinf(new), np.isinf(v)):
+            return new
+        v = new
+
+
+class MDPReturnPotential(Potential):
+    """An abstract MDP with the task's own reward, solved by Eq. 4 (a variant beyond the issue's spec).
+
+    The paper's abstract MDP gives the reward "upon entering the abstract goal state". The
+    flag maze's own reward is different: the episode may end in any state where the agent is
+    in the goal area, paid per flag. This potential models that: the episode can end in any
+    abstract state holding all of ``end_atoms`` with reward ``reward_per_atom`` times the number
+    of counted goal atoms (``count_predicates``), moves are free and discounted by ``gamma``,
+    and Φ(z) = ω·V(z). Its values rise along routes that skip flags too (roomD with flag D
+    only is worth 100 right away), which is the "many rewarded paths" the paper's Fig. 4
+    analysis describes. States from which no end is reachable get the lowest value.
+    """
+
+    name = "mdp-return"
+    is_static = True
+
+    def __init__(
+        self,
+        task: Task,
+        *,
+        end_atoms: Iterable[str],
+        count_predicates: Iterable[str] | None = None,
+        reward_per_atom: float = 1.0,
+        gamma: float = 0.99,
+        scale: float = 1.0,
+        predicates: Iterable[str] | None = None,
+        max_states: int = DEFAULT_STATE_LIMIT,
+        space: AbstractSpace | None = None,
+    ) -> None:
+        from planshape.atoms import canonical_set, predicate_of
+
+        if not 0.0 < gamma <= 1.0:
+            raise ConfigurationError(f"gamma must be in (0, 1], got {gamma!r}")
+        self.predicates = None if predicates is None else frozenset(p.lower() for p in predicates)
+        self.space = space if space is not None else enumerate_abstract_states(task, max_states=max_states)
+        ends = canonical_set(end_atoms)
+        unknown = ends - task.fluents - task.static
+        if unknown:
+            raise ConfigurationError(f"end_atoms {sorted(unknown)} are not atoms of task {task.name}")
+        wanted = None if count_predicates is None else {p.lower() for p in count_predicates}
+        counted = frozenset(a for a in task.goal if wanted is None or predicate_of(a) in wanted)
+        states = [self.space.state(i) | task.static for i in range(len(self.space))]
+        end_reward = np.array(
+            [reward_per_atom * len(counted & z) if ends <= z else np.nan for z in states], dtype=np.float64
+        )
+        v = return_value_iteration(self.space.successors, end_reward, gamma)
+        finite = v[np.isfinite(v)]
+        if not finite.size:
+            raise UnsolvableError(f"no abstract state of {task.name} lets the episode end (end_atoms {sorted(ends)})")
+        self.lowest = float(finite.min() - 1.0)
+        self.v_max = float(finite.max())
+        self.v0 = float(v[0])
+        self.scale = float(scale)
+        table: dict[frozenset[str], float] = {}
+        for i in range(len(self.space)):
+            value = float(v[i]) if np.isfinite(v[i]) else self.lowest
+            key = restrict(self.space.state(i), self.predicates)
+            table[key] = max(table.get(key, -np.inf), value)
+        self.table = table
+
+    def __call__(self, z: frozenset[str]) -> float:
+        """ω·V(z)."""
+        return self.scale * self.table.get(self.view(z), self.lowest)
+
+    def __repr__(self) -> str:
+        return f"MDPReturnPotential({len(self.space)} states, V(z0)={self.v0:.1f}, scale={self.scale:g})"

@@ -9,6 +9,7 @@ name           Φ                                                               
 ``mdp-path``   Fig. 1 over the abstract MDP's best path (the paper's proposal)  R / |path|
 ``goal-count`` ω·(goal atoms true), e.g. the paper's flags(s)                   R / #atoms
 ``composed``   plan + goal-count (Section V), one ω for both                    R / (|plan| + #atoms)
+``mdp-return`` abstract MDP with the task's own reward (ends in ``end_atoms``)   R / max V
 =============  ===============================================================  ============
 
 R is the task's maximum return (for the flag maze 600: six flags of 100), the convention of
@@ -27,7 +28,7 @@ from planshape.planning.plan import Plan
 from planshape.planning.task import Task
 from planshape.potentials.base import Potential, WeightedSum
 from planshape.potentials.goal_count import GoalCountPotential
-from planshape.potentials.mdp import DEFAULT_STATE_LIMIT, MDPPathPotential, MDPPotential
+from planshape.potentials.mdp import DEFAULT_STATE_LIMIT, MDPPathPotential, MDPPotential, MDPReturnPotential
 from planshape.potentials.plan import PlanPotential
 
 
@@ -67,6 +68,17 @@ def _build_mdp_path(task, plan, *, scale, max_return, predicates, max_states=DEF
     return pot
 
 
+def _build_mdp_return(task, plan, *, scale, max_return, predicates, end_atoms=None, count_predicates=None,
+                      reward_per_atom=1.0, mdp_gamma=0.99, max_states=DEFAULT_STATE_LIMIT, space=None, **_):
+    if end_atoms is None:
+        raise ConfigurationError("potential 'mdp-return' needs end_atoms= (where the episode may end)")
+    pot = MDPReturnPotential(task, end_atoms=end_atoms, count_predicates=count_predicates,
+                             reward_per_atom=reward_per_atom, gamma=mdp_gamma, predicates=predicates,
+                             max_states=max_states, space=space)
+    pot.scale = _auto(scale, max_return, pot.v_max, "mdp-return")
+    return pot
+
+
 def _build_goal_count(task, plan, *, scale, max_return, predicates, count_predicates=None, **_):
     pot = GoalCountPotential(task, count_predicates=count_predicates, predicates=predicates)
     pot.scale = _auto(scale, max_return, float(pot.n_atoms), "goal-count")
@@ -102,6 +114,7 @@ POTENTIALS: dict[str, PotentialSpec] = {
         PotentialSpec("mdp-path", False, "Fig. 1 over the abstract MDP's best path", _build_mdp_path),
         PotentialSpec("goal-count", False, "number of goal atoms achieved", _build_goal_count),
         PotentialSpec("composed", True, "plan + goal-count, one scale", _build_composed),
+        PotentialSpec("mdp-return", False, "abstract MDP with the task's own end reward", _build_mdp_return),
     ]
 }
 
@@ -139,7 +152,8 @@ def build_potential(
         scale: ω, a number or ``"auto"`` (then ``max_return`` is needed; see the table above).
         max_return: the task's maximum return, for ``scale="auto"``.
         predicates: the predicates the abstraction reports.
-        **options: ``count_predicates`` (goal-count, composed), ``max_states`` (mdp, mdp-path),
+        **options: ``count_predicates`` (goal-count, composed, mdp-return), ``max_states`` (mdp, mdp-path),
+            ``end_atoms``, ``reward_per_atom``, ``mdp_gamma`` (mdp-return),
             ``step_values`` (plan, composed), ``space`` (a precomputed :class:`AbstractSpace`).
     """
     spec = get_potential_spec(name)
