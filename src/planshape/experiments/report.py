@@ -540,21 +540,21 @@ def _c13(d: Data) -> Verdict:
     return v
 
 
-def _claims_1_to_3_on(number: int, config: str, title: str, paper: str, variant: str) -> Rule:
-    """A row that re-evaluates claims 1-3, by their own rules, on another SARSA config."""
+def _recheck(number: int, title: str, paper: str, rule: str, claims: list[Rule],
+             view: Callable[[Data], Data | None]) -> Rule:
+    """A row that re-evaluates some claims, by their own rules, on a view of the data."""
 
     def rule_fn(d: Data) -> Verdict:
-        rule = (
-            f"claims 1-3 re-evaluated, by their own rules, on SARSA runs {variant} (config {config}). "
-            "agrees if all three agree; partly if at least one does; else disagrees"
-        )
-        v = Verdict(number, title, paper, "", NOT_RUN, rule)
-        view = {("fig3", s): st for (c, s), st in d.items() if c == config}
-        sub = [_c1(view), _c2(view), _c3(view)]
+        v = Verdict(number, title, paper, "", NOT_RUN,
+                    rule + ". agrees if all re-checked claims agree; partly if at least one does; else disagrees")
+        data = view(d)
+        if not data:
+            return v
+        sub = [c(data) for c in claims]
         if any(x.verdict == NOT_RUN for x in sub):
             return v
         v.measured = "; ".join(f"claim {x.number}: {x.verdict} ({x.measured})" for x in sub)
-        v.verdict = _grade(sum(x.verdict == AGREES for x in sub), 3)
+        v.verdict = _grade(sum(x.verdict == AGREES for x in sub), len(sub))
         if v.verdict != AGREES:
             v.explanation = " ".join(f"Claim {x.number}: {x.explanation}" for x in sub if x.explanation)
         return v
@@ -562,49 +562,47 @@ def _claims_1_to_3_on(number: int, config: str, title: str, paper: str, variant:
     return rule_fn
 
 
-_c14 = _claims_1_to_3_on(
+def _as_fig3(config: str) -> Callable[[Data], Data]:
+    """The runs of another SARSA config, seen as if they were fig3's."""
+    return lambda d: {("fig3", s): st for (c, s), st in d.items() if c == config}
+
+
+def _mdp_return_as_mdp(d: Data) -> Data | None:
+    if ("fig3-mdp-return", "mdp-return") not in d:
+        return None
+    view = {k: st for k, st in d.items() if k[0] == "fig3"}
+    view[("fig3", "mdp")] = d[("fig3-mdp-return", "mdp-return")]
+    return view
+
+
+_c14 = _recheck(
     14,
-    "fig3-raw-terminal",
     "Claims 1-3 again with the paper's raw terminal potential (SARSA)",
     "the paper does not zero the potential of terminal states",
-    "with the paper's raw terminal potential (zero_terminal=False: Phi of the goal state is not zeroed)",
+    "claims 1-3 re-evaluated on SARSA runs with the paper's raw terminal potential (config fig3-raw-terminal, "
+    "zero_terminal=False: Phi of the goal state is not zeroed)",
+    [_c1, _c2, _c3],
+    _as_fig3("fig3-raw-terminal"),
 )
-_c15 = _claims_1_to_3_on(
+_c15 = _recheck(
     15,
-    "fig3-unscaled",
     "Claims 1-3 again with unscaled potentials, omega = 1 (SARSA)",
     "the paper scales the MDP potential so that neighbouring states differ by one, like plan steps",
-    "with omega = 1 (potentials in plan steps, not scaled to the maximum return 600)",
+    "claims 1-3 re-evaluated on SARSA runs with omega = 1 (config fig3-unscaled: potentials in plan steps, "
+    "not scaled to the maximum return 600)",
+    [_c1, _c2, _c3],
+    _as_fig3("fig3-unscaled"),
 )
-
-
-def _c16(d: Data) -> Verdict:
-    rule = (
-        "claims 2-4 re-evaluated, by their own rules, with the mdp shaping replaced by the abstract MDP of the "
-        "maze's own reward (config fig3-mdp-return: the episode may end in roomD, 100 per flag, gamma 0.99; "
-        "the other shapings from fig3). agrees if all three agree; partly if at least one does; else disagrees. "
-        "This tests our explanation of claims 2-4, not a claim of the paper"
-    )
-    v = Verdict(
-        16,
-        "Claims 2-4 with an abstract MDP that pays per flag on arrival in roomD (SARSA)",
-        "the paper's abstract MDP rewards entering the abstract goal state; its exact form is not given",
-        "",
-        NOT_RUN,
-        rule,
-    )
-    view = {k: st for k, st in d.items() if k[0] == "fig3"}
-    if ("fig3-mdp-return", "mdp-return") not in d:
-        return v
-    view[("fig3", "mdp")] = d[("fig3-mdp-return", "mdp-return")]
-    sub = [_c2(view), _c3(view), _c4(view)]
-    if any(x.verdict == NOT_RUN for x in sub):
-        return v
-    v.measured = "; ".join(f"claim {x.number}: {x.verdict} ({x.measured})" for x in sub)
-    v.verdict = _grade(sum(x.verdict == AGREES for x in sub), 3)
-    if v.verdict != AGREES:
-        v.explanation = " ".join(f"Claim {x.number}: {x.explanation}" for x in sub if x.explanation)
-    return v
+_c16 = _recheck(
+    16,
+    "Claims 2-4 with an abstract MDP that pays per flag on arrival in roomD (SARSA)",
+    "the paper's abstract MDP rewards entering the abstract goal state; its exact form is not given",
+    "claims 2-4 re-evaluated with the mdp shaping replaced by the abstract MDP of the maze's own reward "
+    "(config fig3-mdp-return: the episode may end in roomD, 100 per flag, gamma 0.99; the other shapings from "
+    "fig3); this tests our explanation of claims 2-4, not a claim of the paper",
+    [_c2, _c3, _c4],
+    _mdp_return_as_mdp,
+)
 
 
 #: Extra rows beyond the paper's claims; each a rule over the same data.

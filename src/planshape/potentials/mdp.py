@@ -130,7 +130,31 @@ def value_iteration(successors: list[list[int]], goal: np.ndarray) -> np.ndarray
         v = new
 
 
-class MDPPotential(Potential):
+class _AbstractTablePotential(Potential):
+    """A static potential given by one value per enumerated abstract state, times ω."""
+
+    is_static = True
+    scale: float = 1.0
+    lowest: float = 0.0
+    table: dict[frozenset[str], float]
+
+    def _tabulate(self, space: AbstractSpace, values: np.ndarray, lowest: float) -> None:
+        # Observed states are projections on the abstraction's predicates: several enumerated
+        # states may share one, and it takes the highest of their values (optimistic).
+        self.lowest = lowest
+        table: dict[frozenset[str], float] = {}
+        for i in range(len(space)):
+            value = float(values[i]) if np.isfinite(values[i]) else lowest
+            key = restrict(space.state(i), self.predicates)
+            table[key] = max(table.get(key, -np.inf), value)
+        self.table = table
+
+    def __call__(self, z: frozenset[str]) -> float:
+        """ω times the state's value (the lowest value for states outside the enumerated space)."""
+        return self.scale * self.table.get(self.view(z), self.lowest)
+
+
+class MDPPotential(_AbstractTablePotential):
     """Φ(z) = ω·(d(z0) − d(z)) from the abstract MDP (static: no memory).
 
     An observed state that projects onto several enumerated states takes the highest of
@@ -138,7 +162,6 @@ class MDPPotential(Potential):
     """
 
     name = "mdp"
-    is_static = True
 
     def __init__(
         self,
@@ -156,19 +179,9 @@ class MDPPotential(Potential):
         if not np.isfinite(d0):
             raise UnsolvableError(f"the abstract MDP of {task.name} has no path from z0 to the goal")
         finite = d[np.isfinite(d)]
-        self.lowest = float(d0 - finite.max() - 1.0)
         self.scale = float(scale)
         self.d0 = float(d0)
-        table: dict[frozenset[str], float] = {}
-        for i in range(len(self.space)):
-            value = float(d0 - d[i]) if np.isfinite(d[i]) else self.lowest
-            key = restrict(self.space.state(i), self.predicates)
-            table[key] = max(table.get(key, -np.inf), value)
-        self.table = table
-
-    def __call__(self, z: frozenset[str]) -> float:
-        """ω·(d(z0) − d(z))."""
-        return self.scale * self.table.get(self.view(z), self.lowest)
+        self._tabulate(self.space, d0 - d, float(d0 - finite.max() - 1.0))
 
     def __repr__(self) -> str:
         return f"MDPPotential({len(self.space)} states, d(z0)={self.d0:g}, scale={self.scale:g})"
@@ -240,7 +253,7 @@ def return_value_iteration(
         v = new
 
 
-class MDPReturnPotential(Potential):
+class MDPReturnPotential(_AbstractTablePotential):
     """An abstract MDP with the task's own reward, solved by Eq. 4 (a variant beyond the issue's spec).
 
     The paper's abstract MDP gives the reward "upon entering the abstract goal state". The
@@ -254,7 +267,6 @@ class MDPReturnPotential(Potential):
     """
 
     name = "mdp-return"
-    is_static = True
 
     def __init__(
         self,
@@ -289,20 +301,10 @@ class MDPReturnPotential(Potential):
         finite = v[np.isfinite(v)]
         if not finite.size:
             raise UnsolvableError(f"no abstract state of {task.name} lets the episode end (end_atoms {sorted(ends)})")
-        self.lowest = float(finite.min() - 1.0)
         self.v_max = float(finite.max())
         self.v0 = float(v[0])
         self.scale = float(scale)
-        table: dict[frozenset[str], float] = {}
-        for i in range(len(self.space)):
-            value = float(v[i]) if np.isfinite(v[i]) else self.lowest
-            key = restrict(self.space.state(i), self.predicates)
-            table[key] = max(table.get(key, -np.inf), value)
-        self.table = table
-
-    def __call__(self, z: frozenset[str]) -> float:
-        """ω·V(z)."""
-        return self.scale * self.table.get(self.view(z), self.lowest)
+        self._tabulate(self.space, v, float(finite.min() - 1.0))
 
     def __repr__(self) -> str:
         return f"MDPReturnPotential({len(self.space)} states, V(z0)={self.v0:.1f}, scale={self.scale:g})"
