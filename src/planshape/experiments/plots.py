@@ -1,6 +1,9 @@
 """Figures in the style of the paper's: smoothed mean return (or steps) per episode, one line per shaping.
 
-All figures are PNGs drawn with matplotlib's Agg backend at ~100 dpi (small files).
+The curves are means over runs, averaged again over episode bins that grow geometrically, on a
+logarithmic episode axis: the first episodes, where shaping makes its difference, get as much
+room as the last 90,000, which a plain moving average would flatten. All figures are PNGs drawn
+with matplotlib's Agg backend at ~100 dpi (small files).
 """
 
 from __future__ import annotations
@@ -13,10 +16,8 @@ from planshape.experiments.configs import ExperimentConfig
 from planshape.experiments.runner import load_run
 from planshape.fileio import write_atomic
 
-#: Moving-average window (episodes) of the curves; shorter runs use a tenth of their length.
-SMOOTH = 1000
-#: Points drawn per curve (the smoothed curve is subsampled to keep files small).
-POINTS = 800
+#: Points drawn per curve: one per geometric episode bin.
+POINTS = 200
 
 
 def _mean_curve(out: Path, c: ExperimentConfig, shaping: str, key: str) -> np.ndarray | None:
@@ -28,14 +29,14 @@ def _mean_curve(out: Path, c: ExperimentConfig, shaping: str, key: str) -> np.nd
     return np.mean(arrs, axis=0) if arrs else None
 
 
-def smooth(y: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(episode, moving average)`` of ``y`` with a trailing window, subsampled to :data:`POINTS`."""
-    window = max(1, min(window, y.size))
+def smooth(y: np.ndarray, points: int = POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """``(episode, mean of y over the bin)`` for geometrically growing episode bins (1-based episodes)."""
+    n = y.size
+    edges = np.unique(np.geomspace(1, n + 1, num=min(points, n) + 1).astype(int))
     c = np.concatenate([[0.0], np.cumsum(y)])
-    ma = (c[window:] - c[:-window]) / window
-    x = np.arange(window, y.size + 1)
-    idx = np.unique(np.linspace(0, ma.size - 1, min(POINTS, ma.size)).astype(int))
-    return x[idx], ma[idx]
+    lo, hi = edges[:-1], edges[1:]
+    means = (c[hi - 1] - c[lo - 1]) / (hi - lo)
+    return np.sqrt(lo * (hi - 1.0)), means
 
 
 def _plt():
@@ -56,13 +57,14 @@ def curve_plot(out: Path, c: ExperimentConfig, key: str, path: Path, title: str,
         y = _mean_curve(out, c, s, key)
         if y is None:
             continue
-        x, m = smooth(y, min(SMOOTH, max(1, y.size // 10)))
+        x, m = smooth(y)
         ax.plot(x, m, label=s, lw=1.2)
         drawn = True
     if not drawn:
         plt.close(fig)
         return None
-    ax.set_xlabel("episode")
+    ax.set_xscale("log")
+    ax.set_xlabel("episode (log scale; mean over runs and over geometric episode bins)")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
     if key == "steps":
@@ -118,7 +120,7 @@ def make_plots(out: str | Path, configs: list[ExperimentConfig]) -> list[Path]:
                 "env_return",
                 plots / f"{label}.png",
                 f"{c.figure}: {c.pair}, {c.learner}",
-                "mean return (moving average)",
+                "mean return",
             )
         )
         if c.name == "fig3":
@@ -129,7 +131,7 @@ def make_plots(out: str | Path, configs: list[ExperimentConfig]) -> list[Path]:
                     "steps",
                     plots / "fig6.png",
                     "Fig. 6: steps per episode, SARSA",
-                    "steps per episode (moving average)",
+                    "steps per episode",
                 )
             )
             if c.record_episodes:
