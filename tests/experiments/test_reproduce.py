@@ -73,6 +73,7 @@ def test_report_lists_all_claims(tiny):
     for i in range(1, 13):
         assert f"### {i}. " in text
     assert "not run" in text  # claims needing experiments outside fig3
+    assert "**A reduced run**" in text  # 2 runs x 200 episodes is not the paper's protocol
 
 
 def test_seeds_are_stable():

@@ -626,6 +626,14 @@ def write_report(out: str | Path, configs: list[ExperimentConfig], extra: str = 
         "A run collects six flags when its final mean flags is >= 5.5. Verdicts follow the rules stated per claim.",
         "",
     ]
+    reduced = [c.name for c in configs if c.runs < 10 or c.episodes < 100_000]
+    if reduced:
+        lines += [
+            f"**A reduced run** ({len(reduced)} of {len(configs)} configurations have fewer than the paper's 10 runs "
+            "or 100,000 episodes): the verdicts below describe these numbers, not the paper's protocol. "
+            "`planshape reproduce` without `--quick` runs the full protocol.",
+            "",
+        ]
     if extra:
         lines += [extra, ""]
     lines += ["## Claims", "", "| # | claim | verdict |", "|---|---|---|"]
