@@ -48,6 +48,13 @@ def _plt():
     return plt
 
 
+def _save(plt, fig, path: Path) -> Path:
+    fig.tight_layout()
+    write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=100))
+    plt.close(fig)
+    return path
+
+
 def curve_plot(out: Path, c: ExperimentConfig, key: str, path: Path, title: str, ylabel: str) -> Path | None:
     """One line per shaping of the mean-over-runs ``key`` per episode."""
     plt = _plt()
@@ -71,11 +78,7 @@ def curve_plot(out: Path, c: ExperimentConfig, key: str, path: Path, title: str,
         ax.set_yscale("log")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=100))
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def visits_plot(out: Path, c: ExperimentConfig, path: Path, run: int = 0) -> Path | None:
@@ -99,11 +102,7 @@ def visits_plot(out: Path, c: ExperimentConfig, path: Path, run: int = 0) -> Pat
     ax.set_ylabel("entries")
     ax.set_title(f"Fig. 4: abstract-state entries, first {c.record_episodes} episodes, SARSA run {run}", fontsize=10)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=100))
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def make_plots(out: str | Path, configs: list[ExperimentConfig]) -> list[Path]:

@@ -239,6 +239,8 @@ def check_problem(path: str, domain: DomainNames) -> None:
                 _check_formula(g, path, domain, set(), objects)
 
 
-def check_files(domain_path: str, problem_path: str) -> None:
-    """Check both files; raise :class:`PDDLError` at the first problem found."""
-    check_problem(problem_path, check_domain(domain_path))
+def check_files(domain_path: str, problem_path: str) -> DomainNames:
+    """Check both files; raise :class:`PDDLError` at the first problem found; return the domain's names."""
+    names = check_domain(domain_path)
+    check_problem(problem_path, names)
+    return names

@@ -49,11 +49,11 @@ def load_task(domain: str | Path, problem: str | Path, *, reader: str = "up") ->
     for path in (domain, problem):
         if not Path(path).is_file():
             raise PDDLError("file not found" + ("" if Path(path).suffix else " (PDDL files end in .pddl)"), path=path)
-    check_files(domain, problem)
+    domain_name = check_files(domain, problem).name
     try:
         if reader == "up":
             up_problem = _read_up(domain, problem)
-            lifted = _lift_up(up_problem, domain, problem)
+            lifted = _lift_up(up_problem, domain, problem, domain_name)
             return ground(lifted, reader="up", domain_path=domain, problem_path=problem, up_problem=up_problem)
         lifted = _lift_tarski(_read_tarski(domain, problem), domain, problem)
         return ground(lifted, reader="tarski", domain_path=domain, problem_path=problem)
@@ -158,7 +158,7 @@ def _up_conditions(node: Any, pre: list, distinct: list, equal: list, where: str
         )
 
 
-def _lift_up(up: Any, domain: str, problem: str) -> LiftedTask:
+def _lift_up(up: Any, domain: str, problem: str, domain_name: str) -> LiftedTask:
     from unified_planning.model.metrics import MinimizeActionCosts
 
     types: dict[str, str | None] = {"object": None}
@@ -233,7 +233,7 @@ def _lift_up(up: Any, domain: str, problem: str) -> LiftedTask:
     if distinct:
         raise UnsupportedPDDLError("inequalities in the goal are not supported", path=problem)
     return LiftedTask(
-        domain_name=_up_domain_name(up, domain),
+        domain_name=domain_name,
         problem_name=up.name.lower(),
         type_parents=types,
         objects=objects,
@@ -244,12 +244,6 @@ def _lift_up(up: Any, domain: str, problem: str) -> LiftedTask:
         numeric_init=numeric,
         uses_costs=uses_costs,
     )
-
-
-def _up_domain_name(up: Any, domain: str) -> str:
-    from planshape.planning.names import check_domain
-
-    return check_domain(domain).name
 
 
 def _up_cost(expr: Any, where: str, domain: str) -> CostSpec:
