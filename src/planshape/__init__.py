@@ -31,10 +31,31 @@ from planshape.planning import (
     solve,
     trajectory,
 )
-from planshape.potentials import POTENTIALS, PlanPotential, Potential, WeightedSum, build_potential
+from planshape.potentials import (
+    POTENTIALS,
+    GoalCountPotential,
+    MDPPathPotential,
+    MDPPotential,
+    MDPReturnPotential,
+    PlanPotential,
+    Potential,
+    WeightedSum,
+    build_potential,
+)
 from planshape.wrappers import Abstraction, ShapeReward, from_info, shape_env
 
-__version__ = "0.1.0"
+
+def _version() -> str:
+    # One source of truth: the version pyproject.toml gives the installed distribution.
+    from importlib import metadata
+
+    try:
+        return metadata.version("planshape")
+    except metadata.PackageNotFoundError:  # a source tree on sys.path without an install
+        return "0+unknown"
+
+
+__version__ = _version()
 
 __all__ = [
     "POTENTIALS",
@@ -42,7 +63,11 @@ __all__ = [
     "ShapeReward",
     "build_potential",
     "shape_env",
+    "GoalCountPotential",
     "GroundAction",
+    "MDPPathPotential",
+    "MDPPotential",
+    "MDPReturnPotential",
     "Plan",
     "PlanPotential",
     "Potential",

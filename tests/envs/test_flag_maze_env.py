@@ -4,10 +4,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import planshape.envs  # noqa: F401  (registers the ids)
+from planshape.abstraction import Abstraction
 from planshape.envs import ACTION_NAMES, MAX_EPISODE_STEPS, PAIRS
 from planshape.envs.flag_maze import FlagMazeEnv, flag_maze_abstraction
 from planshape.errors import ConfigurationError
-from planshape.wrappers.abstraction import Abstraction
 
 ENV_IDS = sorted({p.env_id for p in PAIRS.values()})
 

@@ -4,7 +4,7 @@ Random-number contract
 ----------------------
 Every random decision is drawn with ``rng.random()`` (one float in [0, 1) per draw) from an
 explicit :class:`numpy.random.Generator`, and always in this order. The compiled engine
-(:mod:`planshape.experiments.engine`) follows the same contract, so both paths give
+(:mod:`planshape.experiments.compiled.engine`) follows the same contract, so both paths give
 bit-identical runs for the same seed.
 
 Epsilon-greedy selection in state ``s`` with exploration rate ``eps``:

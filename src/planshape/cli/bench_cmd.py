@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``planshape bench``."""
     import os
 
-    from planshape.experiments.bench import engine_rate, generic_rate, measure_full_set
+    from planshape.experiments.studies.bench import engine_rate, generic_rate, measure_full_set
 
     print(f"{'learner':<8} {'engine steps/s':>15} {'generic steps/s':>16} {'ratio':>8}")
     for learner in ("sarsa", "dyna_q"):

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planshape.cli.common import resolve_data_file
 from planshape.fileio import write_json_atomic
 
 
@@ -39,7 +38,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``planshape compare``."""
     from planshape.errors import ConfigurationError
-    from planshape.experiments.compare import (
+    from planshape.experiments.studies.compare import (
         add_learning,
         add_low_level_cost,
         compare_planners,
@@ -52,8 +51,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigurationError(f"--timeout must be positive, got {args.timeout}")
     if args.env and (args.runs < 1 or args.episodes < 1):
         raise ConfigurationError("--runs and --episodes must be >= 1")
-    task = load_task(resolve_data_file(args.domain), resolve_data_file(args.problem), reader=args.reader)
-    plan_file = resolve_data_file(args.plan_file) if args.plan_file else None
+    task = load_task(args.domain, args.problem, reader=args.reader)
+    plan_file = args.plan_file if args.plan_file else None
     rows = compare_planners(task, args.planners, timeout=args.timeout, plan_file=plan_file)
     env = resolve_env(args.env) if args.env else None
     if env:

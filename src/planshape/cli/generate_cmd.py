@@ -35,7 +35,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run_flags(args: argparse.Namespace) -> int:
     """Run ``planshape generate flags``."""
-    from planshape.planning.generate import generate_flags_problem
+    from planshape.envs.generate import generate_flags_problem
 
     text = generate_flags_problem(args.areas, args.flags, args.seed, extra_doors=args.extra_doors)
     if args.out:
@@ -50,7 +50,7 @@ def run_flags(args: argparse.Namespace) -> int:
 
 def run_costs(args: argparse.Namespace) -> int:
     """Run ``planshape generate costs``."""
-    from planshape.experiments.costs import write_cost_pddl
+    from planshape.envs.flag_costs import write_cost_pddl
 
     dom, prob = write_cost_pddl(args.pair, args.out)
     print(f"wrote {dom} and {prob}")

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planshape.cli.common import resolve_data_file
 from planshape.fileio import write_json_atomic
 from planshape.planning import load_task, solve
 from planshape.potentials import PlanPotential
@@ -33,9 +32,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``planshape plan``."""
-    task = load_task(resolve_data_file(args.domain), resolve_data_file(args.problem), reader=args.reader)
+    task = load_task(args.domain, args.problem, reader=args.reader)
     if args.plan_file:
-        plan = solve(task, "file", plan_file=resolve_data_file(args.plan_file))
+        plan = solve(task, "file", plan_file=args.plan_file)
     else:
         plan = solve(task, args.planner, timeout=args.timeout)
     potential = PlanPotential(plan.states, scale=args.scale)

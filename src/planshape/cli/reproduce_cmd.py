@@ -38,10 +38,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``planshape reproduce``."""
-    from planshape.experiments.configs import select_configs
-    from planshape.experiments.plots import make_plots
-    from planshape.experiments.report import write_report
-    from planshape.experiments.runner import DEFAULT_SEED, run_configs
+    from planshape.experiments.reproduction.configs import select_configs
+    from planshape.experiments.reproduction.plots import make_plots
+    from planshape.experiments.reproduction.report import write_report
+    from planshape.experiments.reproduction.runner import DEFAULT_SEED, run_configs
 
     runs, episodes = args.runs, args.episodes
     if args.quick:

@@ -11,7 +11,7 @@ from planshape.fileio import write_text_atomic
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the ``scale`` command."""
-    from planshape.experiments.scale import DEFAULT_AREAS, DEFAULT_PLANNERS, DEFAULT_STATE_LIMIT
+    from planshape.experiments.studies.scale import DEFAULT_AREAS, DEFAULT_PLANNERS, DEFAULT_STATE_LIMIT
 
     p = sub.add_parser(
         "scale",
@@ -37,7 +37,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``planshape scale``."""
     from planshape.errors import ConfigurationError
-    from planshape.experiments.scale import markdown_table, plot, run_scale, sizes, write_csv
+    from planshape.experiments.studies.scale import markdown_table, plot, run_scale, sizes, write_csv
 
     if args.timeout <= 0 or args.state_limit < 1:
         raise ConfigurationError("--timeout must be positive and --state-limit >= 1")

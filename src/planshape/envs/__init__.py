@@ -1,18 +1,33 @@
-"""Environments: the flag-collection maze and its pairs of world and knowledge.
+"""Environments: the flag-collection maze, its pairs of world and knowledge, and its tooling.
 
 Importing this package registers the gymnasium ids of :data:`PAIRS` (idempotently),
 e.g. ``gymnasium.make("planshape/FlagMaze-v0")``.
+
+Modules: :mod:`~planshape.envs.maze_map` (maps and the maze's facts),
+:mod:`~planshape.envs.flag_maze` (the gymnasium env and its abstraction),
+:mod:`~planshape.envs.pairs` (the paper's world/knowledge pairs),
+:mod:`~planshape.envs.routes` (flag orders and low-level route costs),
+:mod:`~planshape.envs.flag_costs` (cost-aware PDDL and plans from a map) and
+:mod:`~planshape.envs.generate` (random flag problems).
 """
 
 from __future__ import annotations
 
-from typing import Any
-
 import gymnasium as gym
 
+from planshape.envs.flag_maze import (
+    ABSTRACT_PREDICATES,
+    FlagMazeEnv,
+    abstract_state,
+    flag_maze_abstraction,
+    render_ansi,
+)
 from planshape.envs.maze_map import (
     ACTION_DELTAS,
     ACTION_NAMES,
+    FLAG_REWARD,
+    MAX_EPISODE_STEPS,
+    MAX_RETURN,
     N_ACTIONS,
     FlagMap,
     MapError,
@@ -22,8 +37,6 @@ from planshape.envs.maze_map import (
 )
 from planshape.envs.pairs import PAIRS, Pair, get_pair
 
-#: Steps after which gymnasium's TimeLimit truncates an episode; a safeguard only.
-MAX_EPISODE_STEPS = 10_000
 ENTRY_POINT = "planshape.envs.flag_maze:FlagMazeEnv"
 
 
@@ -43,28 +56,21 @@ def register_envs() -> None:
 register_envs()
 
 
-def __getattr__(name: str) -> Any:
-    # The environment module pulls in planshape.wrappers; importing it lazily keeps
-    # ``import planshape.envs`` (and gymnasium registration) free of import cycles.
-    if name in ("FlagMazeEnv", "flag_maze_abstraction", "render_ansi", "FLAG_REWARD"):
-        from planshape.envs import flag_maze
-
-        return getattr(flag_maze, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 __all__ = [
+    "ABSTRACT_PREDICATES",
     "ACTION_DELTAS",
     "ACTION_NAMES",
     "ENTRY_POINT",
     "FLAG_REWARD",
     "MAX_EPISODE_STEPS",
+    "MAX_RETURN",
     "N_ACTIONS",
     "PAIRS",
     "FlagMap",
     "FlagMazeEnv",
     "MapError",
     "Pair",
+    "abstract_state",
     "builtin_map_names",
     "flag_maze_abstraction",
     "get_pair",

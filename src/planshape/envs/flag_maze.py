@@ -11,20 +11,17 @@ Observation: ``Discrete(n_cells * 2**n_flags)``; ``obs = cell * 2**n_flags + fla
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from planshape.abstraction import Abstraction
 from planshape.atoms import make_atom
-from planshape.envs.maze_map import ACTION_DELTAS, ACTION_NAMES, N_ACTIONS, FlagMap, load_map
+from planshape.envs.maze_map import ACTION_DELTAS, ACTION_NAMES, FLAG_REWARD, N_ACTIONS, FlagMap, load_map
 from planshape.errors import ConfigurationError
-from planshape.wrappers.abstraction import Abstraction
-
-#: Reward per flag carried into the goal cell.
-FLAG_REWARD = 100.0
 
 # Area colours of the rgb_array picture, cycled when a map has more areas.
 _PALETTE = np.array(
@@ -244,21 +241,39 @@ def render_ansi(m: FlagMap, cell: int | None = None, flagmask: int = 0) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _flag_maze_atoms(observation: Any, info: Mapping[str, Any]) -> list[str]:
-    atoms = [make_atom("robot-in", (info["area"],))]
-    atoms.extend(make_atom("taken", (f,)) for f in info["flags"])
-    return atoms
+#: The predicates of the paper's f_abs for the flag maze (Section VI-B).
+ABSTRACT_PREDICATES: tuple[str, ...] = ("robot-in", "taken")
 
 
-#: The paper's f_abs for this family (Section VI-B): ``robot-in(<area>)`` and ``taken(<flag>)``.
-flag_maze_abstraction = Abstraction(_flag_maze_atoms, predicates=("robot-in", "taken"), name="flag_maze_abstraction")
+def abstract_state(area: str, flags: Iterable[str]) -> frozenset[str]:
+    """The abstract state of the flag maze: ``{robot-in(area)} ∪ {taken(f) : f in flags}``.
+
+    This is the one definition of the paper's f_abs for this family (Section VI-B): the
+    env's :data:`flag_maze_abstraction`, the compiled engine's tables and the cost-aware
+    plans all build their atom sets with it.
+
+    Args:
+        area: the area the robot is in (any case, e.g. ``"roomB"``).
+        flags: the flags taken so far (any case).
+    """
+    return frozenset([make_atom("robot-in", (area,)), *(make_atom("taken", (f,)) for f in flags)])
+
+
+def _flag_maze_atoms(observation: Any, info: Mapping[str, Any]) -> frozenset[str]:
+    return abstract_state(info["area"], info["flags"])
+
+
+#: The paper's f_abs for this family: :func:`abstract_state` of the ``area`` and ``flags`` the env reports.
+flag_maze_abstraction = Abstraction(_flag_maze_atoms, predicates=ABSTRACT_PREDICATES, name="flag_maze_abstraction")
 
 
 __all__ = [
+    "ABSTRACT_PREDICATES",
     "ACTION_DELTAS",
     "ACTION_NAMES",
     "FLAG_REWARD",
     "FlagMazeEnv",
+    "abstract_state",
     "flag_maze_abstraction",
     "render_ansi",
 ]

@@ -37,6 +37,14 @@ ACTION_NAMES: tuple[str, ...] = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
 #: ``(d_row, d_col)`` of each action; row 0 is the top of the map, so north is ``-1``.
 ACTION_DELTAS: tuple[tuple[int, int], ...] = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
 N_ACTIONS = len(ACTION_NAMES)
+#: Reward per flag carried into the goal cell (Section IV of the paper).
+FLAG_REWARD = 100.0
+#: The maximum return of the paper's maze: all six flags brought to the goal.
+MAX_RETURN = 6 * FLAG_REWARD
+#: Steps after which an episode is truncated. The paper names no limit: this is planshape's
+#: safeguard against endless episodes (gymnasium's TimeLimit on the registered ids, and the
+#: compiled engine's cap); an episode that hits it is truncated, not terminal.
+MAX_EPISODE_STEPS = 10_000
 
 MAP_SUFFIX = ".map"
 
@@ -141,6 +149,11 @@ class FlagMap:
     def n_flags(self) -> int:
         """Number of flags."""
         return len(self.flags)
+
+    @property
+    def max_return(self) -> float:
+        """The best return an episode can get on this map: every flag brought to the goal."""
+        return FLAG_REWARD * self.n_flags
 
     @property
     def flag_names(self) -> tuple[str, ...]:

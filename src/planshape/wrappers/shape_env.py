@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 
+from planshape.abstraction import Abstraction, AbstractionFn, as_abstraction
 from planshape.errors import ConfigurationError
 from planshape.planning.backends import solve
 from planshape.planning.readers import load_task
-from planshape.potentials.base import Potential
+from planshape.potentials.base import Potential, WeightedSum
 from planshape.potentials.registry import build_potential, get_potential_spec
-from planshape.wrappers.abstraction import Abstraction, AbstractionFn, as_abstraction
-from planshape.wrappers.shape_reward import ShapeReward, potential_from_spec
+from planshape.wrappers.shape_reward import ShapeReward
 
 
 def shape_env(
@@ -83,8 +84,32 @@ def shape_env(
                                **potential_options)
 
     pot = potential_from_spec(potential, build)
-    wrapped = ShapeReward(env, pot, gamma, abstraction=abstraction, task=task, zero_terminal=zero_terminal,
-                          ignore_unknown_atoms=ignore_unknown_atoms)
-    wrapped.task = task
-    wrapped.plan = plan_cache[0] if plan_cache else None
-    return wrapped
+    return ShapeReward(env, pot, gamma, abstraction=abstraction, task=task, plan=plan_cache[0] if plan_cache else None,
+                       zero_terminal=zero_terminal, ignore_unknown_atoms=ignore_unknown_atoms)
+
+
+def potential_from_spec(spec: Any, build: Callable[[str], Potential]) -> Potential:
+    """A potential from a name, a Potential, or a weighted combination of those.
+
+    Weighted combinations are ``{name_or_potential: weight, ...}`` or
+    ``[(weight, name_or_potential), ...]``; ``build(name)`` turns names into potentials.
+    """
+    if isinstance(spec, Potential):
+        return spec
+    if isinstance(spec, str):
+        return build(spec)
+    if isinstance(spec, dict):
+        pairs: Iterable = [(w, k) for k, w in spec.items()]
+    elif isinstance(spec, list | tuple):
+        pairs = spec
+    else:
+        raise ConfigurationError(
+            f"potential must be a name, a Potential, or a weighted combination, got {spec!r}"
+        )
+    terms = []
+    for pair in pairs:
+        if not (isinstance(pair, tuple | list) and len(pair) == 2 and isinstance(pair[0], int | float)):
+            raise ConfigurationError(f"a weighted combination takes (weight, potential) pairs, got {pair!r}")
+        w, p = pair
+        terms.append((float(w), p if isinstance(p, Potential) else build(p)))
+    return WeightedSum(terms)

@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 import warnings
-from collections.abc import Iterable
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
 
+from planshape.abstraction import Abstraction, AbstractionFn, as_abstraction
 from planshape.atoms import parse_atom
 from planshape.errors import AbstractionError, ConfigurationError
 from planshape.planning.names import closest
+from planshape.planning.plan import Plan
 from planshape.planning.task import Task
 from planshape.potentials.base import Potential
-from planshape.wrappers.abstraction import Abstraction, AbstractionFn, as_abstraction
 
 
 class AtomValidator:
@@ -115,8 +115,14 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         gamma: the learner's discount, in (0, 1].
         abstraction: maps ``(observation, info)`` to atoms (an :class:`Abstraction` or callable).
         task: the task the atoms must belong to; when given, unknown atoms are errors.
+        plan: the plan the potential was built from, kept for inspection (``None`` when there is none).
         zero_terminal: Φ(s') = 0 on termination (default; see above).
         ignore_unknown_atoms: drop atoms the task does not know, with one warning, instead of raising.
+
+    Attributes:
+        potential, gamma, abstraction, zero_terminal: as given.
+        task: the task (``None`` when none was given).
+        plan: the plan (``None`` when none was given).
     """
 
     def __init__(
@@ -127,6 +133,7 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         *,
         abstraction: Abstraction | AbstractionFn,
         task: Task | None = None,
+        plan: Plan | None = None,
         zero_terminal: bool = True,
         ignore_unknown_atoms: bool = False,
     ) -> None:
@@ -143,11 +150,16 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             gamma=gamma,
             abstraction=abstraction,
             task=task,
+            plan=plan,
             zero_terminal=zero_terminal,
             ignore_unknown_atoms=ignore_unknown_atoms,
         )
+        if plan is not None and not isinstance(plan, Plan):
+            raise ConfigurationError(f"plan must be a planshape Plan (from planshape.solve) or None, got {plan!r}")
         gym.Wrapper.__init__(self, env)
         self.potential = potential
+        self.task = task
+        self.plan = plan
         self.gamma = float(gamma)
         self.abstraction = as_abstraction(abstraction)
         predicates = self.abstraction.predicates
@@ -187,35 +199,3 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         info["potential"] = phi_next
         info["abstract_state"] = z
         return observation, env_reward + shaping, terminated, truncated, info
-
-
-def potential_from_spec(
-    spec: Any,
-    build: Any,
-) -> Potential:
-    """A potential from a name, a Potential, or a weighted combination of those.
-
-    Weighted combinations are ``{name_or_potential: weight, ...}`` or
-    ``[(weight, name_or_potential), ...]``; ``build(name)`` turns names into potentials.
-    """
-    from planshape.potentials.base import WeightedSum
-
-    if isinstance(spec, Potential):
-        return spec
-    if isinstance(spec, str):
-        return build(spec)
-    if isinstance(spec, dict):
-        pairs: Iterable = [(w, k) for k, w in spec.items()]
-    elif isinstance(spec, list | tuple):
-        pairs = spec
-    else:
-        raise ConfigurationError(
-            f"potential must be a name, a Potential, or a weighted combination, got {spec!r}"
-        )
-    terms = []
-    for pair in pairs:
-        if not (isinstance(pair, tuple | list) and len(pair) == 2 and isinstance(pair[0], int | float)):
-            raise ConfigurationError(f"a weighted combination takes (weight, potential) pairs, got {pair!r}")
-        w, p = pair
-        terms.append((float(w), p if isinstance(p, Potential) else build(p)))
-    return WeightedSum(terms)

@@ -2,7 +2,7 @@
 
 Generic path: ``gymnasium.make`` of the flag maze + :class:`planshape.ShapeReward` with a
 potential built from the PDDL knowledge + the Python learners of :mod:`planshape.agents`.
-Compiled path: the same potential tabulated for :mod:`planshape.experiments.engine`.
+Compiled path: the same potential tabulated for :mod:`planshape.experiments.compiled.engine`.
 For one seed, both give identical episode returns, step counts and Q tables.
 """
 
@@ -14,8 +14,8 @@ from paths import FIG5, FLAGS_DOMAIN, FLAGS_PROBLEM
 from planshape import POTENTIALS, ShapeReward, build_potential, load_task, read_plan
 from planshape.agents import DynaQ, Sarsa, train
 from planshape.envs import flag_maze_abstraction
-from planshape.experiments.engine import Learner, World, run_engine
-from planshape.experiments.tabulate import tabulate
+from planshape.experiments.compiled.engine import Learner, World, run_engine
+from planshape.experiments.compiled.tabulate import tabulate
 
 EPISODES = 150
 MAX_STEPS = 400  # short episodes keep the generic path fast and exercise truncation

@@ -3,12 +3,8 @@
 import pytest
 
 from planshape.envs import load_map
-from planshape.experiments.costs import (
-    cost_aware_plan,
-    flag_order_cost,
-    optimal_route_cost,
-    point_graph,
-)
+from planshape.envs.flag_costs import cost_aware_plan, point_graph
+from planshape.envs.routes import flag_order_cost, optimal_route_cost
 from planshape.planning import load_task, solve
 from planshape.resources import pddl_path
 
@@ -39,7 +35,7 @@ def test_shipped_cost_pddl_reads_and_is_cost_optimal():
 
 
 def test_shipped_files_match_the_generator(tmp_path):
-    from planshape.experiments.costs import write_cost_pddl
+    from planshape.envs.flag_costs import write_cost_pddl
 
     for pair, name in (("correct", "problem.pddl"), ("wrong-sequence", "problem-merged-hall.pddl")):
         dom, prob = write_cost_pddl(pair, tmp_path)
@@ -60,7 +56,7 @@ def test_cost_aware_plan_correct_maze():
 
 @pytest.mark.slow
 def test_cost_aware_plan_repairs_wrong_sequence_and_learns():
-    from planshape.experiments.costs import cost_aware_learning
+    from planshape.experiments.studies.learning import cost_aware_learning
 
     cap = cost_aware_plan("wrong-sequence", "symk-opt")
     assert cap.cost == 73 and cap.flags[-1] == "flagd"

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from planshape.cli.main import main
-from planshape.experiments import report as rep
-from planshape.experiments.configs import default_configs, run_seed, select_configs, stable_hash
-from planshape.experiments.report import AGREES, DISAGREES, PARTLY, Stat, verdicts
+from planshape.experiments.reproduction import report as rep
+from planshape.experiments.reproduction.configs import default_configs, run_seed, select_configs, stable_hash
+from planshape.experiments.reproduction.report import AGREES, DISAGREES, PARTLY, Stat, verdicts
 
 ARGS = ["reproduce", "--only", "fig3", "--runs", "2", "--episodes", "200", "--jobs", "1", "--no-progress"]
 

@@ -7,13 +7,13 @@ import pytest
 
 from paths import FIG5, FLAGS_DOMAIN, FLAGS_PROBLEM
 from planshape.cli.main import main
-from planshape.experiments.compare import (
+from planshape.experiments.studies.compare import (
     compare_planners,
     default_planners,
     format_table,
-    learning_summary,
     plan_flag_order,
 )
+from planshape.experiments.studies.learning import learning_summary
 from planshape.planning import planners
 from planshape.planning.backends import _REGISTRY, Backend, register_backend
 
@@ -84,7 +84,8 @@ def test_unsolvable_problem_gives_unsolvable_rows(tmp_path):
 def test_learning_summary_window_and_time_to_90():
     ret = np.tile(np.concatenate([np.zeros(100), np.full(900, 600.0)]), (3, 1))
     s = learning_summary(ret, ret / 100, smooth=10)
-    assert s["window"] == 100 and s["return_mean"] == 600 and s["return_ci95"] == 0
+    # the reproduction's window (planshape.experiments.stats): a fifth of a 1,000-episode run
+    assert s["window"] == 200 and s["return_mean"] == 600 and s["return_ci95"] == 0
     assert s["flags_mean"] == 6
     assert 100 < s["episodes_to_90"] <= 110
 

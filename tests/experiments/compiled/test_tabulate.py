@@ -8,7 +8,7 @@ import pytest
 from planshape import load_task, solve
 from planshape.envs import load_map
 from planshape.errors import ConfigurationError
-from planshape.experiments.tabulate import abstract_atoms, tabulate
+from planshape.experiments.compiled.tabulate import abstract_atoms, tabulate
 from planshape.potentials import PlanPotential, WeightedSum, build_potential
 from planshape.resources import pddl_path
 

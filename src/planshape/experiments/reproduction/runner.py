@@ -29,19 +29,15 @@ from typing import Any
 
 import numpy as np
 
+from planshape.envs import ABSTRACT_PREDICATES, FLAG_REWARD
 from planshape.errors import ConfigurationError
-from planshape.experiments.configs import SHAPING_POTENTIALS, ExperimentConfig, run_seed
-from planshape.experiments.engine import FLAG_REWARD, Learner, Shaping, World, run_engine
+from planshape.experiments.compiled.engine import Learner, Shaping, World, run_engine
+from planshape.experiments.compiled.tabulate import world_of
+from planshape.experiments.reproduction.configs import SHAPING_POTENTIALS, ExperimentConfig, run_seed
+from planshape.experiments.stats import FINAL_WINDOW, final_mean
 from planshape.fileio import write_atomic, write_json_atomic
 
-#: Final performance is the mean over the last this-many episodes of a run.
-FINAL_WINDOW = 1000
 DEFAULT_SEED = 20100
-
-
-def final_window(episodes: int) -> int:
-    """The final-performance window: 1,000 episodes, or a fifth of a shorter run."""
-    return min(FINAL_WINDOW, max(1, episodes // 5))
 
 
 @dataclass(frozen=True)
@@ -112,7 +108,7 @@ def _cached_plan(domain: str, problem: str, planner: str, plan_file: str | None,
 def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = None) -> tuple[Shaping | None, dict]:
     """The engine tables of one shaping of a config, and a description for the records."""
     from planshape.envs import get_pair, load_map
-    from planshape.experiments.tabulate import tabulate
+    from planshape.experiments.compiled.tabulate import tabulate
     from planshape.potentials import build_potential
 
     pot_name = SHAPING_POTENTIALS[shaping]
@@ -132,7 +128,7 @@ def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = Non
         return cache[key]
     pair = get_pair(config.pair)
     if pot_name == "cost-aware":
-        from planshape.experiments.costs import cost_aware_plan
+        from planshape.envs.flag_costs import cost_aware_plan
 
         cap = cost_aware_plan(config.pair, config.planner, timeout=config.planner_timeout,
                               max_return=config.max_return)
@@ -154,7 +150,7 @@ def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = Non
             plan,
             scale=config.scale,
             max_return=config.max_return,
-            predicates=("robot-in", "taken"),
+            predicates=ABSTRACT_PREDICATES,
             count_predicates=("taken",),
             **options,
         )
@@ -217,9 +213,7 @@ def expand(configs: Iterable[ExperimentConfig], base_seed: int = DEFAULT_SEED) -
 
 @cache
 def _world(map_name: str, max_episode_steps: int) -> World:
-    from planshape.envs import load_map
-
-    return World.from_env(load_map(map_name), max_episode_steps=max_episode_steps)
+    return world_of(map_name, max_episode_steps)
 
 
 def run_job(job: Job, out: Path) -> dict[str, Any]:
@@ -249,15 +243,14 @@ def run_job(job: Job, out: Path) -> dict[str, Any]:
 
 def summary_row(job: Job, arrays: dict[str, np.ndarray], seconds: float | None = None) -> dict[str, Any]:
     """The summary.csv row of a run."""
-    w = final_window(len(arrays["env_return"]))
     return {
         "config": job.config,
         "shaping": job.shaping_name,
         "learner": job.learner.kind,
         "run": job.run,
-        "final_return": float(arrays["env_return"][-w:].mean()),
-        "final_flags": float(arrays["flags"][-w:].mean()),
-        "final_steps": float(arrays["steps"][-w:].mean()),
+        "final_return": final_mean(arrays["env_return"]),
+        "final_flags": final_mean(arrays["flags"]),
+        "final_steps": final_mean(arrays["steps"]),
         "total_steps": int(arrays["steps"].astype(np.int64).sum()),
         "seconds": "" if seconds is None else round(seconds, 3),
     }
@@ -433,11 +426,9 @@ def _bar(total: int, initial: int, enabled: bool) -> Any:
 
 __all__ = [
     "DEFAULT_SEED",
-    "FINAL_WINDOW",
     "Job",
     "RunStats",
     "expand",
-    "final_window",
     "load_run",
     "plan_for",
     "run_configs",

@@ -5,18 +5,21 @@ average (10 runs, 10^5 episodes) but does not give ``n``. :func:`calibrate` runs
 no-shaping Dyna-Q on the correct world for several ``n`` and reports the final mean flags
 (mean over runs of the last-1000-episodes mean), so the ``n`` closest to 5.4 can be chosen.
 
-Run it with ``python -m planshape.experiments.calibrate [--jobs 2] [--runs 10] [--episodes 100000]``.
+Run it with ``python -m planshape.experiments.studies.calibrate [--jobs 2] [--runs 10] [--episodes 100000]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+
+from planshape.experiments.stats import final_mean, final_window
 
 #: The ``n`` values tried by default.
 DEFAULT_NS: tuple[int, ...] = (1, 2, 5, 10, 20, 50)
@@ -26,16 +29,15 @@ PAPER_FLAGS = 5.4
 
 def _one(args: tuple[int, int, int, int, int]) -> tuple[int, int, float, float, float]:
     n, run, episodes, seed, last = args
-    from planshape.envs import load_map
-    from planshape.experiments.engine import Learner, World, run_engine
+    from planshape.experiments.compiled.engine import Learner, run_engine
+    from planshape.experiments.compiled.tabulate import world_of
 
-    world = World.from_env(load_map("correct"))
+    world = world_of("correct")
     rng = np.random.default_rng(np.random.SeedSequence([seed, n, run]))
     t0 = time.perf_counter()
     res = run_engine(world, None, Learner(kind="dyna_q", planning_steps=n), episodes, rng)
     dt = time.perf_counter() - t0
-    tail = slice(max(0, episodes - last), episodes)
-    return n, run, float(res.flags[tail].mean()), float(res.env_return[tail].mean()), dt
+    return n, run, final_mean(res.flags, last), final_mean(res.env_return, last), dt
 
 
 def calibrate(
@@ -45,7 +47,7 @@ def calibrate(
     episodes: int = 100_000,
     jobs: int | None = None,
     seed: int = 2024,
-    last: int = 1000,
+    last: int | None = None,
 ) -> list[dict[str, float]]:
     """Run no-shaping Dyna-Q for each ``n`` and summarise the final flags.
 
@@ -55,13 +57,14 @@ def calibrate(
         episodes: episodes per run.
         jobs: worker processes (default: ``os.cpu_count()``).
         seed: base seed.
-        last: the final-performance window (episodes).
+        last: the final-performance window (default :func:`~planshape.experiments.stats.final_window`).
 
     Returns:
         One row per ``n``: ``n``, ``mean_flags``, ``min_flags``, ``max_flags``,
         ``runs_6_flags`` (runs whose final mean flags >= 5.5), ``mean_return``, ``seconds_per_run``.
     """
-    tasks = [(int(n), r, int(episodes), int(seed), int(last)) for n in ns for r in range(runs)]
+    window = final_window(episodes) if last is None else int(last)
+    tasks = [(int(n), r, int(episodes), int(seed), window) for n in ns for r in range(runs)]
     with ProcessPoolExecutor(max_workers=jobs or os.cpu_count() or 1) as pool:
         results = list(pool.map(_one, tasks))
     rows = []
@@ -107,9 +110,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     t0 = time.perf_counter()
     rows = calibrate(args.ns, runs=args.runs, episodes=args.episodes, jobs=args.jobs, seed=args.seed)
-    print(format_table(rows))
     best = min(rows, key=lambda r: abs(r["mean_flags"] - PAPER_FLAGS))
-    print(f"\nclosest to the paper's {PAPER_FLAGS} flags: n = {best['n']} ({time.perf_counter() - t0:.0f} s total)")
+    sys.stdout.write(
+        format_table(rows)
+        + f"\n\nclosest to the paper's {PAPER_FLAGS} flags: n = {best['n']} ({time.perf_counter() - t0:.0f} s total)\n"
+    )
     return 0
 
 

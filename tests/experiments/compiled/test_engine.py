@@ -16,7 +16,7 @@ from gymnasium import spaces
 from gymnasium.wrappers import TimeLimit
 
 from planshape.agents import DynaQ, Sarsa, epsilon_array, linear_epsilon, train
-from planshape.experiments.engine import (
+from planshape.experiments.compiled.engine import (
     EngineState,
     Learner,
     Shaping,

@@ -1,6 +1,6 @@
 """The reproduction report: the paper's claims, our numbers, and a verdict per claim.
 
-Final performance of a run is its mean over the last :func:`~planshape.experiments.runner.final_window`
+Final performance of a run is its mean over the last :func:`~planshape.experiments.stats.final_window`
 episodes (1,000 for full-length runs). Over runs we report the mean and a 95 % Student-t
 interval. A run "collects six flags" when its final mean flags is >= 5.5.
 
@@ -11,22 +11,31 @@ Every verdict is computed from the numbers by the rule written next to it in
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 
 import numpy as np
 
-from planshape.experiments.configs import ExperimentConfig
-from planshape.experiments.runner import final_window, load_run
+from planshape.experiments.reproduction.configs import ExperimentConfig
+from planshape.experiments.reproduction.runner import load_run
+from planshape.experiments.stats import final_mean, final_window, t_interval
 from planshape.fileio import write_text_atomic
 
 SIX = 5.5
 AGREES, PARTLY, DISAGREES, NOT_RUN = "agrees", "partly", "disagrees", "not run"
-#: Low-level steps of the wrong-sequence plan's route, and of the optimum (issue 5).
-WRONG_SEQUENCE_PLAN_STEPS = 78
-WRONG_SEQUENCE_OPT_STEPS = 73
+
+
+@cache
+def wrong_sequence_steps() -> tuple[int, int]:
+    """Low-level steps of the wrong-sequence plan's route, and of the merged hall's optimum.
+
+    Computed by BFS over the world (:func:`planshape.envs.routes.pair_route_costs`), not typed in.
+    """
+    from planshape.envs.routes import pair_route_costs
+
+    return pair_route_costs("wrong-sequence")
 
 
 @dataclass
@@ -65,18 +74,6 @@ class Stat:
         return int((self.flags >= SIX).sum())
 
 
-def t_interval(x: np.ndarray, level: float = 0.95) -> tuple[float, float]:
-    """Student-t confidence interval of the mean (degenerate for one run)."""
-    x = np.asarray(x, dtype=np.float64)
-    m = float(x.mean())
-    if x.size < 2:
-        return m, m
-    from scipy import stats
-
-    h = float(stats.t.ppf(0.5 + level / 2, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size))
-    return m - h, m + h
-
-
 Data = dict[tuple[str, str], Stat]
 
 
@@ -90,10 +87,9 @@ def collect(out: Path, configs: list[ExperimentConfig]) -> Data:
                 a = load_run(out / "runs" / c.name / s / f"run{r}.npz")
                 if a is None:
                     continue
-                w = final_window(len(a["env_return"]))
-                rets.append(a["env_return"][-w:].mean())
-                fls.append(a["flags"][-w:].mean())
-                sts.append(a["steps"][-w:].mean())
+                rets.append(final_mean(a["env_return"]))
+                fls.append(final_mean(a["flags"]))
+                sts.append(final_mean(a["steps"]))
                 aucs.append(a["env_return"].mean())
                 if "entries" in a:
                     visits.append(
@@ -428,20 +424,20 @@ def _c9(d: Data) -> Verdict:
 def _c10(d: Data) -> Verdict:
     rule = (
         f"a (config, shaping) does better than the sub-optimal plan when its mean final flags >= 5.5 and mean "
-        f"final steps < {WRONG_SEQUENCE_PLAN_STEPS} (the plan's route; optimum {WRONG_SEQUENCE_OPT_STEPS}; "
+        f"final steps < {wrong_sequence_steps()[0]} (the plan's route; optimum {wrong_sequence_steps()[1]}; "
         "final steps include the 1 % exploration). agrees if only Dyna-Q/composed does; partly if it does and "
         "others too; else disagrees"
     )
     return _better_than(
         d,
         ("wrong-sequence-sarsa", "wrong-sequence-dyna"),
-        lambda s: s.fl >= SIX and s.st < WRONG_SEQUENCE_PLAN_STEPS,
+        lambda s: s.fl >= SIX and s.st < wrong_sequence_steps()[0],
         ("wrong-sequence-dyna", "composed"),
         10,
         "Wrong sequence: only Dyna-Q with composed shaping does better than the sub-optimal plan",
         "only Dyna-Q + composed beats the B, A, C, E, F, D plan",
         rule,
-        f"with 6 flags in < {WRONG_SEQUENCE_PLAN_STEPS} steps",
+        f"with 6 flags in < {wrong_sequence_steps()[0]} steps",
     )
 
 
@@ -507,7 +503,7 @@ def _c13(d: Data) -> Verdict:
     rule = (
         "beyond the paper, so the verdict is about our expectation: on the wrong-sequence world, Fig. 1 over the "
         "cost-aware plan collects six flags in shorter routes than the given B, A, C, E, F, D plan "
-        f"(mean final steps < plan shaping's and < {WRONG_SEQUENCE_PLAN_STEPS}), for each learner; on the correct "
+        f"(mean final steps < plan shaping's and < {wrong_sequence_steps()[0]}), for each learner; on the correct "
         "world it does as well as the Fig. 5 plan (return within 30). agrees if all hold; partly if some; "
         "else disagrees"
     )
@@ -524,7 +520,7 @@ def _c13(d: Data) -> Verdict:
         ws, base = (f"wrong-sequence-cost-aware-{learner}", "cost-aware"), (given, "plan")
         if _need(d, ws, base):
             x, b = d[ws], d[base]
-            checks.append(x.fl >= SIX and x.st < b.st and x.st < WRONG_SEQUENCE_PLAN_STEPS)
+            checks.append(x.fl >= SIX and x.st < b.st and x.st < wrong_sequence_steps()[0])
             parts.append(f"wrong sequence {learner}: cost-aware {_desc(x)}; given plan {_desc(b)}")
         ca, f5 = (f"cost-aware-{learner}", "cost-aware"), (fig, "plan")
         if _need(d, ca, f5):
@@ -675,4 +671,4 @@ def write_report(out: str | Path, configs: list[ExperimentConfig], extra: str = 
     return write_text_atomic(out / "report.md", "\n".join(lines))
 
 
-__all__ = ["RULES", "EXTRA_RULES", "Stat", "Verdict", "collect", "t_interval", "verdicts", "write_report"]
+__all__ = ["RULES", "EXTRA_RULES", "Stat", "Verdict", "collect", "verdicts", "wrong_sequence_steps", "write_report"]

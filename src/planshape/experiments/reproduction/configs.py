@@ -1,7 +1,7 @@
 """The named experiment configurations of the reproduction (Sections V and VII of the paper).
 
 This is the one place that says which world, knowledge, learner, shapings and
-hyperparameters each experiment uses. The report (:mod:`planshape.experiments.report`)
+hyperparameters each experiment uses. The report (:mod:`planshape.experiments.reproduction.report`)
 refers to configs by name.
 
 Shapings (Section V) map onto registered potentials (:data:`SHAPING_POTENTIALS`):
@@ -24,6 +24,7 @@ from typing import Any
 
 from planshape.agents.common import DEFAULT_ALPHA, DEFAULT_EPS_END, DEFAULT_EPS_START, DEFAULT_GAMMA
 from planshape.agents.dyna_q import DEFAULT_PLANNING_STEPS
+from planshape.envs.maze_map import MAX_EPISODE_STEPS, MAX_RETURN
 from planshape.errors import ConfigurationError
 
 #: Shaping name -> registered potential name (``None``: no shaping).
@@ -35,15 +36,13 @@ SHAPING_POTENTIALS: dict[str, str | None] = {
     "composed": "composed",
     "mdp-path": "mdp-path",
     # Beyond the paper: Fig. 1 over a cost-aware plan whose step values are low-level distances
-    # (planshape.experiments.costs); not a registry potential, the runner builds it.
+    # (planshape.envs.flag_costs); not a registry potential, the runner builds it.
     "cost-aware": "cost-aware",
     # Beyond the paper: the abstract MDP with the maze's own reward (ends in the goal area, 100 per flag).
     "mdp-return": "mdp-return",
 }
 #: The paper's five shaping options (Section V).
 FIVE: tuple[str, ...] = ("none", "plan", "mdp", "flags", "composed")
-#: The flag maze's maximum return (six flags of 100), for the "auto" potential scale.
-MAX_RETURN = 600.0
 
 
 @dataclass(frozen=True)
@@ -65,7 +64,8 @@ class ExperimentConfig:
         scale, max_return: the potentials' scale (``"auto"``: ``max_return`` / range).
         zero_terminal: ``Phi`` of terminal states is 0 in ``F``.
         record_episodes: record abstract-state visits in the first this-many episodes (Fig. 4).
-        max_episode_steps: step limit per episode.
+        max_episode_steps: steps after which an episode is truncated: planshape's safeguard
+            (:data:`planshape.envs.MAX_EPISODE_STEPS`), the paper names no limit.
         planner_timeout: seconds for the planner.
     """
 
@@ -87,7 +87,7 @@ class ExperimentConfig:
     max_return: float = MAX_RETURN
     zero_terminal: bool = True
     record_episodes: int = 0
-    max_episode_steps: int = 10_000
+    max_episode_steps: int = MAX_EPISODE_STEPS
     planner_timeout: float = 120.0
 
     def __post_init__(self) -> None:
@@ -214,7 +214,6 @@ def select_configs(
 __all__ = [
     "ALIASES",
     "FIVE",
-    "MAX_RETURN",
     "SHAPING_POTENTIALS",
     "ExperimentConfig",
     "default_configs",

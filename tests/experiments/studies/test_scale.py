@@ -3,7 +3,7 @@
 import csv
 
 from planshape.cli.main import main
-from planshape.experiments.scale import MDP, markdown_table, run_scale, sizes
+from planshape.experiments.studies.scale import MDP, markdown_table, run_scale, sizes
 
 
 def test_sizes():

@@ -1,10 +1,11 @@
 """Tabulate a potential object over every abstract id, for the compiled engine.
 
-The engine (:mod:`planshape.experiments.engine`) does not know about atoms: it sees the
+The engine (:mod:`planshape.experiments.compiled.engine`) does not know about atoms: it sees the
 Fig. 1 plan term as a table ``plan_step[z]`` and the static part as ``static_phi[z]``, over
 abstract ids ``z = area_index * 2**n_flags + flagmask``. :func:`tabulate` enumerates every
 id, builds the atom set ``{robot-in(area)} ∪ {taken(flag_i) : bit i set}`` the
-flag-maze abstraction would report, and asks the potential object.
+flag-maze abstraction would report (:func:`planshape.envs.flag_maze.abstract_state`, the
+one definition of f_abs), and asks the potential object.
 
 Plan step values: the engine's Fig. 1 uses the table entry itself as the value of a plan
 state. With the default ``step_values`` (0, 1, ..., n) that entry is the step index; with
@@ -20,9 +21,10 @@ from typing import Any
 
 import numpy as np
 
-from planshape.atoms import make_atom
+from planshape.envs.flag_maze import abstract_state
+from planshape.envs.maze_map import load_map
 from planshape.errors import ConfigurationError
-from planshape.experiments.engine import Shaping, World
+from planshape.experiments.compiled.engine import Shaping, World
 from planshape.potentials import PlanPotential, Potential, WeightedSum
 
 
@@ -37,13 +39,11 @@ def abstract_atoms(area_names: tuple[str, ...], flag_names: tuple[str, ...]) -> 
         ``out[area * 2**n_flags + mask]`` = ``{robot-in(area)} ∪ {taken(flag_i)}``.
     """
     n = len(flag_names)
-    taken = [make_atom("taken", (f,)) for f in flag_names]
-    out = []
-    for area in area_names:
-        here = make_atom("robot-in", (area,))
-        for mask in range(1 << n):
-            out.append(frozenset([here, *(taken[i] for i in range(n) if mask >> i & 1)]))
-    return out
+    return [
+        abstract_state(area, [flag_names[i] for i in range(n) if mask >> i & 1])
+        for area in area_names
+        for mask in range(1 << n)
+    ]
 
 
 def _terms(potential: Potential) -> list[tuple[float, Potential]]:
@@ -83,7 +83,7 @@ def tabulate(
         zero_terminal: ``Phi`` of a terminal state is 0 in ``F``.
 
     Returns:
-        An :class:`~planshape.experiments.engine.Shaping`; for ``None`` one with no plan term
+        An :class:`~planshape.experiments.compiled.engine.Shaping`; for ``None`` one with no plan term
         and zero static potential.
 
     Raises:
@@ -129,8 +129,6 @@ def tabulate(
 
 def world_of(map_name: str, max_episode_steps: int | None = None) -> World:
     """The engine :class:`World` of a built-in map."""
-    from planshape.envs import load_map
-
     return World.from_env(load_map(map_name), max_episode_steps=max_episode_steps)
 
 

@@ -12,10 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from planshape.experiments.configs import ExperimentConfig, select_configs
-from planshape.experiments.engine import Learner, run_engine
-from planshape.experiments.runner import shaping_for
-from planshape.experiments.tabulate import world_of
+from planshape.experiments.compiled.engine import Learner, run_engine
+from planshape.experiments.compiled.tabulate import world_of
+from planshape.experiments.reproduction.configs import ExperimentConfig, select_configs
+from planshape.experiments.reproduction.runner import shaping_for
 
 
 def _plan_config(learner: str) -> ExperimentConfig:
@@ -41,7 +41,7 @@ def generic_rate(learner: str, episodes: int, seed: int = 0) -> tuple[float, int
 
     from planshape.agents import DynaQ, Sarsa, train
     from planshape.envs import flag_maze_abstraction, get_pair
-    from planshape.experiments.runner import plan_for
+    from planshape.experiments.reproduction.runner import plan_for
     from planshape.potentials import build_potential
     from planshape.wrappers.shape_reward import ShapeReward
 
@@ -70,7 +70,7 @@ def measure_full_set(episodes: int = 100_000, runs: int = 1, jobs: int = 2, out:
     """
     import tempfile
 
-    from planshape.experiments.runner import run_configs
+    from planshape.experiments.reproduction.runner import run_configs
 
     configs = select_configs(None, runs=runs, episodes=episodes)
     with tempfile.TemporaryDirectory() as tmp:

@@ -4,9 +4,9 @@ import pytest
 
 from paths import FLAGS_DOMAIN
 from planshape.cli.main import main
+from planshape.envs.generate import door_graph, generate_flags_problem
 from planshape.errors import ConfigurationError
 from planshape.planning import load_task, solve
-from planshape.planning.generate import door_graph, generate_flags_problem
 
 
 def _task(tmp_path, text, name="p.pddl"):

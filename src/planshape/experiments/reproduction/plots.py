@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from planshape.experiments.configs import ExperimentConfig
-from planshape.experiments.runner import load_run
+from planshape.experiments.reproduction.configs import ExperimentConfig
+from planshape.experiments.reproduction.runner import load_run
 from planshape.fileio import write_atomic
 
 #: Points drawn per curve: one per geometric episode bin.

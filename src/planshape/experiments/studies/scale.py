@@ -1,6 +1,6 @@
 """How the two sources of a potential scale: a STRIPS plan versus the abstract MDP.
 
-For growing random flag problems (:func:`planshape.planning.generate.generate_flags_problem`)
+For growing random flag problems (:func:`planshape.envs.generate.generate_flags_problem`)
 :func:`run_scale` times each planner backend (with a time-out) and the enumeration of the
 abstract MDP that Section III-B's potential needs (with a state limit). A plan potential
 needs one plan, whose length grows linearly; the MDP potential needs every reachable
@@ -11,17 +11,20 @@ from __future__ import annotations
 
 import csv
 import io
+import logging
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from planshape.envs.generate import generate_flags_problem
 from planshape.errors import StateLimitError
-from planshape.experiments.compare import _run_backend
+from planshape.experiments.studies.compare import run_backend
 from planshape.fileio import write_atomic, write_text_atomic
 from planshape.planning import load_task
-from planshape.planning.generate import generate_flags_problem
 from planshape.resources import pddl_path
+
+log = logging.getLogger(__name__)
 
 DEFAULT_AREAS = (7, 10, 15, 20, 30, 40)
 DEFAULT_PLANNERS = ("fast-downward", "fast-downward-opt", "symk-opt", "tarski-bfs", "pyperplan")
@@ -91,9 +94,9 @@ def run_scale(
         state_limit: the MDP enumeration stops (status ``"state limit"``) past this many states.
         seed: the generator's seed.
         problem_dir: write the generated problems here (default: a temporary folder).
-        progress: print a line per result to stderr.
+        progress: log a line per result (logger ``planshape.experiments.studies.scale``, level INFO;
+            the ``planshape scale`` command shows them on stderr).
     """
-    import sys
     import tempfile
 
     from planshape.potentials.mdp import enumerate_abstract_states
@@ -108,11 +111,10 @@ def run_scale(
             task = load_task(pddl_path("flags/domain.pddl"), path)
             bound = areas << flags
             for name in planners:
-                r = _run_backend(task, name, timeout, None)
+                r = run_backend(task, name, timeout, None)
                 rows.append(ScaleRow(areas, flags, name, r.status, r.time, r.length, r.n_states, bound))
                 if progress:
-                    print(f"  {areas:>3} areas {flags:>3} flags  {name:<18} {r.status:<12} {r.time or 0:7.2f} s",
-                          file=sys.stderr)
+                    log.info("  %3d areas %3d flags  %-18s %-12s %7.2f s", areas, flags, name, r.status, r.time or 0)
             start = time.perf_counter()
             try:
                 space = enumerate_abstract_states(task, max_states=int(state_limit))
@@ -123,8 +125,8 @@ def run_scale(
                 rows.append(ScaleRow(areas, flags, MDP, "state limit", time.perf_counter() - start, None,
                                      int(state_limit), bound))
             if progress:
-                print(f"  {areas:>3} areas {flags:>3} flags  {MDP:<18} {rows[-1].status:<12} {rows[-1].time:7.2f} s",
-                      file=sys.stderr)
+                log.info("  %3d areas %3d flags  %-18s %-12s %7.2f s", areas, flags, MDP, rows[-1].status,
+                         rows[-1].time)
     return rows
 
 

@@ -62,12 +62,12 @@ from planshape.agents.common import (
     epsilon_array,
 )
 from planshape.agents.dyna_q import DEFAULT_PLANNING_STEPS
+from planshape.envs.maze_map import FLAG_REWARD, MAX_EPISODE_STEPS
 from planshape.errors import ConfigurationError
 
-#: The paper's step limit per episode.
-DEFAULT_MAX_EPISODE_STEPS = 10_000
-#: Reward per flag brought to the goal.
-FLAG_REWARD = 100.0
+#: Steps after which an episode is truncated: planshape's safeguard (the paper names no limit),
+#: the same cap as gymnasium's TimeLimit on the registered ids.
+DEFAULT_MAX_EPISODE_STEPS = MAX_EPISODE_STEPS
 
 LearnerKind = Literal["sarsa", "dyna_q"]
 

@@ -1,0 +1,1 @@
+"""The compiled path: the numba engine for the flag maze and the tables it reads."""

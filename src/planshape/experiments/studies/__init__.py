@@ -1,0 +1,1 @@
+"""Studies beyond the paper: planner comparison, learning evaluation, scaling, benchmarks, calibration."""
