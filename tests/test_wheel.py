@@ -4,6 +4,7 @@ import os
 import subprocess
 import sys
 import sysconfig
+import tomllib
 import venv
 from pathlib import Path
 
@@ -39,3 +40,9 @@ def test_wheel_installs_and_plans_in_fresh_venv(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "16 steps" in proc.stdout
     assert Path(site, "planshape", "_data", "domains", "flag_maze", "correct.map").is_file()
+    # PEP 561: the package says it is typed.
+    assert Path(site, "planshape", "py.typed").is_file()
+    # The version comes from the distribution's metadata, i.e. from pyproject.toml, not from a copy in the code.
+    version = subprocess.run([str(py), "-c", "import planshape; print(planshape.__version__)"], cwd=tmp_path, env=env,
+                             check=True, capture_output=True, text=True).stdout.strip()
+    assert version == tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
