@@ -55,6 +55,10 @@ class UnsolvableError(PlanningError):
     """The planner proved that no plan reaches the goal."""
 
 
+class NoPlanFoundError(PlanningError):
+    """The planner stopped without a plan but without proving that none exists (an incomplete search)."""
+
+
 class PlannerTimeoutError(PlanningError):
     """The planner ran out of time before it found a plan."""
 
@@ -81,6 +85,10 @@ class PlanValidationError(PlanningError):
         super().__init__(message)
 
 
+class UnknownActionError(PlanValidationError):
+    """A plan names an action the task does not have: an unknown action schema, or arguments no ground action has."""
+
+
 class PlanFileError(PlanValidationError):
     """A plan file cannot be read: a syntax error or an action the task does not know."""
 
@@ -90,7 +98,11 @@ class AbstractionError(PlanshapeError):
 
 
 class StateLimitError(PlanshapeError):
-    """Enumerating an abstract state space would exceed the configured state limit."""
+    """A search or an enumeration of abstract states would pass its configured state limit.
+
+    Raised by the abstract-MDP potentials (``max_states``) and by ``tarski-bfs``'s breadth-first
+    search; it is neither a proof of unsolvability nor a time-out.
+    """
 
 
 class ConfigurationError(PlanshapeError, ValueError):

@@ -1,9 +1,17 @@
-import pytest
+import multiprocessing
+import os
+import time
+from pathlib import Path
 
-from paths import FLAGS_DOMAIN, FLAGS_PROBLEM
+import pytest
+from unified_planning.engines import PlanGenerationResultStatus
+
+from paths import FLAGS_DOMAIN, FLAGS_PROBLEM, PDDL
 from planshape import (
     PlannerNotInstalledError,
     PlannerTimeoutError,
+    PlanningError,
+    StateLimitError,
     UnknownPlannerError,
     UnsolvableError,
     execute,
@@ -11,10 +19,12 @@ from planshape import (
     planners,
     solve,
 )
-from planshape.planning.backends import _REGISTRY, Backend, register_backend
+from planshape.errors import NoPlanFoundError
+from planshape.planning.backends import _REGISTRY, Backend, _forked, _up_problem, _up_solve_raw, register_backend
 
 SEARCH_BACKENDS = [p.name for p in planners() if p.name != "file"]
 OPTIMAL = [p.name for p in planners() if p.optimal]
+UP_BACKENDS = ["pyperplan", "fast-downward", "fast-downward-opt", "symk-opt"]
 
 
 @pytest.mark.parametrize("name", SEARCH_BACKENDS)
@@ -26,7 +36,25 @@ def test_every_backend_solves_flags_and_replays_to_goal(flags_task, name):
     assert len(plan.states) == plan.length + 1
     assert plan.cost == plan.length
     assert plan.wall_time >= 0
-    assert plan.status == ("optimal" if name in OPTIMAL else "satisficing")
+    # The flag task has no quality metric, so every unified-planning engine, the optimal ones
+    # included, reports SOLVED_SATISFICING; only tarski-bfs certifies its (unit-cost) plan optimal.
+    assert plan.status == ("optimal" if name == "tarski-bfs" else "satisficing")
+
+
+@pytest.mark.parametrize("name,status", [("fast-downward", "satisficing"), ("fast-downward-opt", "optimal"),
+                                         ("symk-opt", "optimal")])
+def test_optimal_label_is_the_engines_answer_on_a_cost_task(name, status):
+    # With action costs (a quality metric) the optimal engines answer SOLVED_OPTIMALLY, LAMA does not.
+    task = load_task(PDDL / "flags-costs" / "domain.pddl", PDDL / "flags-costs" / "problem.pddl")
+    plan = solve(task, name, timeout=120)
+    assert plan.status == status
+
+
+@pytest.mark.parametrize("name", UP_BACKENDS)
+def test_up_status_is_the_engines_enum(flags_task, name):
+    status, actions, _ = _up_solve_raw(name, _up_problem(flags_task), 120)
+    assert status is PlanGenerationResultStatus.SOLVED_SATISFICING
+    assert actions
 
 
 @pytest.mark.parametrize("name", OPTIMAL)
@@ -47,10 +75,31 @@ def _unsolvable(tmp_path):
     return load_task(FLAGS_DOMAIN, p)
 
 
-@pytest.mark.parametrize("name", ["fast-downward", "fast-downward-opt", "symk-opt", "tarski-bfs"])
+@pytest.mark.parametrize("name", ["fast-downward", "fast-downward-opt", "tarski-bfs"])
 def test_unsolvable_raises(tmp_path, name):
+    # These prove it: UP's UNSOLVABLE_PROVEN, or tarski-bfs's exhaustive search.
     with pytest.raises(UnsolvableError, match="no plan|unsolvable"):
         solve(_unsolvable(tmp_path), name, timeout=60)
+
+
+@pytest.mark.parametrize("name,timeout", [("pyperplan", 60), ("pyperplan", None), ("symk-opt", 60)])
+def test_no_plan_without_proof_is_not_unsolvable(tmp_path, name, timeout):
+    # pyperplan (through up-pyperplan) and SymK answer UNSOLVABLE_INCOMPLETELY here: no plan, no proof.
+    with pytest.raises(NoPlanFoundError, match="did not prove") as info:
+        solve(_unsolvable(tmp_path), name, timeout=timeout)
+    assert not isinstance(info.value, UnsolvableError)
+    assert isinstance(info.value, PlanningError)
+
+
+def test_state_limit_is_not_a_timeout(flags_task):
+    from planshape.planning.search import breadth_first_plan, encode_task
+
+    bt = encode_task(flags_task)
+    with pytest.raises(StateLimitError, match="limit of 10 states") as info:
+        breadth_first_plan(bt, max_states=10)
+    assert not isinstance(info.value, PlannerTimeoutError)
+    assert not isinstance(info.value, PlanningError)  # StateLimitError derives from PlanshapeError only
+    assert len(breadth_first_plan(bt, max_states=100_000)) == 16
 
 
 def test_timeout_raises(flags_task):
@@ -62,6 +111,77 @@ def test_timeout_raises(flags_task):
 def test_pyperplan_timeout_runs_in_child(flags_task):
     plan = solve(flags_task, "pyperplan", timeout=60)
     assert plan.length > 0
+
+
+def _grid_flags_problem(side: int, flags: int) -> str:
+    """A flag problem on a side × side grid of areas, robot at a corner, goal at the opposite one."""
+    areas = [f"a{r}x{c}" for r in range(side) for c in range(side)]
+    doors = [(f"a{r}x{c}", f"a{r}x{c + 1}") for r in range(side) for c in range(side - 1)]
+    doors += [(f"a{r}x{c}", f"a{r + 1}x{c}") for r in range(side - 1) for c in range(side)]
+    names = [f"f{i}" for i in range(flags)]
+    init = ["(robot-in a0x0)"] + [f"(next-to {a} {b}) (next-to {b} {a})" for a, b in doors]
+    init += [f"(flag-in {f} {areas[(i * 37 + 11) % len(areas)]})" for i, f in enumerate(names)]
+    goal = [f"(robot-in a{side - 1}x{side - 1})"] + [f"(taken {f})" for f in names]
+    return (f"(define (problem grid-{side}-{flags}) (:domain flags)\n"
+            f" (:objects {' '.join(areas)} - area {' '.join(names)} - flag)\n"
+            f" (:init {' '.join(init)})\n (:goal (and {' '.join(goal)})))\n")
+
+
+@pytest.fixture(scope="module")
+def hard_task(tmp_path_factory):
+    # 100 areas, 40 flags: pyperplan needs about 15 s (measured: 15.3 s on 2 cores), Fast Downward's
+    # A* more than 2 minutes.
+    path = Path(tmp_path_factory.mktemp("hard")) / "grid-10-40.pddl"
+    path.write_text(_grid_flags_problem(10, 40))
+    return load_task(FLAGS_DOMAIN, path)
+
+
+def _live_children() -> set[int]:
+    """The pids of this process's live descendants (zombies excluded)."""
+    try:
+        import psutil
+    except ImportError:  # /proc: processes whose parent is this one
+        mine = []  # children only, which is enough for pyperplan (it starts no process of its own)
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == os.getpid() and fields[0] != "Z":
+                mine.append(int(stat.parent.name))
+        return set(mine)
+    return {p.pid for p in psutil.Process().children(recursive=True) if p.status() != psutil.STATUS_ZOMBIE}
+
+
+def test_pyperplan_timeout_stops_the_search(hard_task):
+    before, before_mp = _live_children(), set(multiprocessing.active_children())
+    start = time.perf_counter()
+    with pytest.raises(PlannerTimeoutError, match="within 1 s"):
+        solve(hard_task, "pyperplan", timeout=1.0)
+    elapsed = time.perf_counter() - start
+    assert 1.0 <= elapsed < 1.0 + 3.0
+    assert set(multiprocessing.active_children()) - before_mp == set()
+    assert _live_children() - before == set()
+
+
+def test_forked_child_gets_the_timeout(hard_task):
+    # Fast Downward honours UP's timeout: given 1 s in the child it answers TIMEOUT in a few seconds,
+    # where without it the search runs for minutes.
+    ctx = multiprocessing.get_context("fork")
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_forked, args=("fast-downward-opt", _up_problem(hard_task), 1.0, child), daemon=True)
+    proc.start()
+    child.close()
+    try:
+        answered = parent.poll(20)
+        kind, payload = parent.recv() if answered else (None, None)
+    finally:
+        proc.kill()
+        proc.join()
+        parent.close()
+    assert answered, "the engine in the child ran past its 1 s timeout"
+    assert kind == "ok"
+    assert payload[0] is PlanGenerationResultStatus.TIMEOUT
 
 
 def test_unknown_planner_names_closest(flags_task):

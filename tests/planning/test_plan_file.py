@@ -2,6 +2,8 @@ import pytest
 
 from paths import FIG5
 from planshape import PlanFileError, PlanValidationError, read_plan, solve
+from planshape.errors import UnknownActionError
+from planshape.planning.plan import make_plan
 
 
 def _plan(tmp_path, text, name="p.plan"):
@@ -35,6 +37,7 @@ def test_inapplicable_step_is_reported(flags_task, tmp_path):
     assert info.value.step == 2
     assert "robot-in(rooma)" in info.value.atoms
     assert "step 2" in str(info.value) and "line 2" in str(info.value)
+    assert type(info.value) is PlanValidationError  # the file is readable; its plan is wrong
 
 
 def test_goal_not_reached_is_reported(flags_task, tmp_path):
@@ -50,6 +53,29 @@ def test_unknown_action(flags_task, tmp_path):
         read_plan(flags_task, _plan(tmp_path, "(mvoe halla hallb)\n"))
     with pytest.raises(PlanFileError, match="no such ground action"):
         read_plan(flags_task, _plan(tmp_path, "(move halla roomc)\n"))
+
+
+@pytest.mark.parametrize("action", ["mvoe(halla,hallb)", "move(halla,roomc)"])
+def test_unknown_action_has_its_own_type(flags_task, action):
+    # The type is set where the action is looked up, so read_plan need not read the message.
+    with pytest.raises(UnknownActionError) as info:
+        make_plan(flags_task, [action], backend="test", status="satisficing", wall_time=0.0)
+    assert isinstance(info.value, PlanValidationError) and not isinstance(info.value, PlanFileError)
+    assert info.value.step == 1
+
+
+def test_unknown_action_in_a_file_is_a_file_error_with_its_line(flags_task, tmp_path):
+    # An unknown action on line 3 of the file, after two good steps.
+    with pytest.raises(PlanFileError) as info:
+        read_plan(flags_task, _plan(tmp_path, "(move halla hallb)\n(move hallb roomc)\n(fly roomc roome)\n"))
+    assert info.value.step == 3 and "line 3" in str(info.value)
+    assert "the task has no action 'fly'" in str(info.value)
+
+
+def test_goal_not_reached_is_not_a_file_error(flags_task, tmp_path):
+    with pytest.raises(PlanValidationError) as info:
+        read_plan(flags_task, _plan(tmp_path, "(move halla roomd)\n"))
+    assert type(info.value) is PlanValidationError
 
 
 def test_syntax_error_has_position(flags_task, tmp_path):

@@ -20,17 +20,21 @@ name                   guarantee    what runs
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import multiprocessing
+import os
+import signal
 import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from planshape.errors import (
     ConfigurationError,
+    NoPlanFoundError,
     PlannerNotInstalledError,
     PlannerTimeoutError,
     PlanningError,
@@ -40,6 +44,9 @@ from planshape.errors import (
 from planshape.planning.names import closest
 from planshape.planning.plan import OPTIMAL, SATISFICING, Plan, make_plan
 from planshape.planning.task import Task
+
+if TYPE_CHECKING:
+    from unified_planning.engines import PlanGenerationResultStatus
 
 Solver = Callable[[Task, "float | None", dict], Plan]
 
@@ -126,8 +133,11 @@ def solve(
         plan_file: with ``planner="file"``, the IPC plan file to read.
 
     Raises:
-        UnknownPlannerError, PlannerNotInstalledError, UnsolvableError, PlannerTimeoutError,
-        PlanningError: each for its own reason, with what to do in the message.
+        UnknownPlannerError: no backend has that name.
+        PlannerNotInstalledError: the backend is not installed here.
+        UnsolvableError: the planner proved that no plan reaches the goal.
+        PlannerTimeoutError: the planner ran out of time.
+        PlanningError: any other planner failure; each error says what to do in its message.
     """
     if timeout is not None and (not isinstance(timeout, int | float) or timeout <= 0):
         raise ConfigurationError(f"timeout must be a positive number of seconds or None, got {timeout!r}")
@@ -159,32 +169,60 @@ def _up_plan_actions(plan: Any) -> list[tuple[str, ...]]:
     ]
 
 
-def _up_solve_raw(engine: str, problem: Any, timeout: float | None) -> tuple[str, list[tuple[str, ...]], str]:
-    """Run a UP engine; return (status name, actions, log text)."""
+def _status_enum() -> type[PlanGenerationResultStatus]:
+    from unified_planning.engines import PlanGenerationResultStatus
+
+    return PlanGenerationResultStatus
+
+
+def _up_solve_raw(
+    engine: str, problem: Any, timeout: float | None
+) -> tuple[PlanGenerationResultStatus, list[tuple[str, ...]], str]:
+    """Run a UP engine; return (its result status, the plan's actions, log text)."""
     from unified_planning.shortcuts import OneshotPlanner, get_environment
 
     env = get_environment()
     env.credits_stream = None  # the engines' credit banners stay quiet
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+        warnings.simplefilter("ignore")  # e.g. pyperplan's "does not support timeout"
         with OneshotPlanner(name=engine) as planner:
             result = planner.solve(problem, timeout=timeout, output_stream=None)
     logs = "\n".join(str(log.message) for log in (result.log_messages or []))
     actions = _up_plan_actions(result.plan) if result.plan is not None else []
-    return result.status.name, actions, logs
+    return result.status, actions, logs
 
 
 def _forked(engine: str, problem: Any, timeout: float | None, conn: Any) -> None:
+    # A session of its own, so that the parent can stop this process and anything it starts at once.
+    with contextlib.suppress(OSError):
+        os.setsid()
     try:
-        conn.send(("ok", _up_solve_raw(engine, problem, None)))
+        conn.send(("ok", _up_solve_raw(engine, problem, timeout)))
     except Exception as exc:  # report, the parent raises
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
     finally:
         conn.close()
 
 
-def _run_in_child(engine: str, problem: Any, timeout: float) -> tuple[str, list[tuple[str, ...]], str]:
-    # pyperplan ignores UP's timeout: run it in a child process that can be stopped.
+def _stop(proc: Any) -> None:
+    """Kill a child started by :func:`_run_in_child` (and its process group) and reap it."""
+    if proc.is_alive():
+        with contextlib.suppress(OSError):
+            os.killpg(proc.pid, signal.SIGKILL)  # the child leads its own group once setsid ran
+        with contextlib.suppress(OSError):
+            proc.kill()
+    proc.join()
+
+
+def _run_in_child(
+    engine: str, problem: Any, timeout: float
+) -> tuple[PlanGenerationResultStatus, list[tuple[str, ...]], str]:
+    """Run a UP engine in a forked child, stopped after ``timeout`` seconds.
+
+    For engines that ignore UP's timeout (pyperplan): the child gets the timeout too, for an
+    engine that honours it, and the parent kills the child when it has not answered in time.
+    """
+    status = _status_enum()
     ctx = multiprocessing.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_forked, args=(engine, problem, timeout, child), daemon=True)
@@ -192,44 +230,55 @@ def _run_in_child(engine: str, problem: Any, timeout: float) -> tuple[str, list[
     child.close()
     try:
         if not parent.poll(timeout):
-            return "TIMEOUT", [], ""
-        kind, payload = parent.recv()
+            return status.TIMEOUT, [], ""
+        try:
+            kind, payload = parent.recv()
+        except EOFError:
+            kind, payload = "died", None
     finally:
-        if proc.is_alive():
-            proc.kill()
-        proc.join()
+        _stop(proc)
+        parent.close()
+    if kind == "died":
+        raise PlanningError(f"{engine} stopped without an answer (exit code {proc.exitcode})")
     if kind == "error":
         raise PlanningError(f"{engine} failed: {payload}")
     return payload
 
 
-def _make_up_solver(engine: str, optimal: bool, native_timeout: bool) -> Solver:
+def _make_up_solver(engine: str, native_timeout: bool) -> Solver:
     def solver(task: Task, timeout: float | None, options: dict) -> Plan:
+        status = _status_enum()
         problem = _up_problem(task)
         start = time.perf_counter()
         if timeout is not None and not native_timeout:
-            status, actions, logs = _run_in_child(engine, problem, timeout)
+            result, actions, logs = _run_in_child(engine, problem, timeout)
         else:
             try:
-                status, actions, logs = _up_solve_raw(engine, problem, timeout)
+                result, actions, logs = _up_solve_raw(engine, problem, timeout)
             except Exception as exc:
                 raise PlanningError(f"planner {engine!r} failed on {task.name}: {type(exc).__name__}: {exc}") from None
         wall = time.perf_counter() - start
-        if status in ("SOLVED_SATISFICING", "SOLVED_OPTIMALLY"):
-            return make_plan(
-                task, actions, backend=_NAMES[engine], status=OPTIMAL if optimal else SATISFICING, wall_time=wall
-            )
-        if status in ("UNSOLVABLE_PROVEN", "UNSOLVABLE_INCOMPLETELY"):
+        if result in (status.SOLVED_SATISFICING, status.SOLVED_OPTIMALLY):
+            # Optimal only when the engine says so for this plan, whatever the backend promises.
+            label = OPTIMAL if result is status.SOLVED_OPTIMALLY else SATISFICING
+            return make_plan(task, actions, backend=_NAMES[engine], status=label, wall_time=wall)
+        if result is status.UNSOLVABLE_PROVEN:
             raise UnsolvableError(
-                f"{engine} reports that {task.name} has no plan ({status.lower()}); "
+                f"{engine} proved that {task.name} has no plan; "
                 "check the goal, the initial state and the action preconditions"
             )
-        if status == "TIMEOUT":
+        if result is status.UNSOLVABLE_INCOMPLETELY:
+            raise NoPlanFoundError(
+                f"{engine} found no plan for {task.name} but did not prove that none exists (its search is "
+                "incomplete); try a complete planner such as fast-downward-opt or tarski-bfs"
+            )
+        if result is status.TIMEOUT:
+            within = f" within {timeout:g} s" if timeout is not None else ""
             raise PlannerTimeoutError(
-                f"{engine} found no plan for {task.name} within {timeout:g} s; raise timeout= or try another planner"
+                f"{engine} found no plan for {task.name}{within}; raise timeout= or try another planner"
             )
         detail = f": {logs.strip()[-500:]}" if logs.strip() else ""
-        raise PlanningError(f"{engine} ended with status {status} on {task.name}{detail}")
+        raise PlanningError(f"{engine} ended with status {result.name} on {task.name}{detail}")
 
     return solver
 
@@ -247,7 +296,7 @@ def _register_up(name: str, engine: str, optimal: bool, package: str, module: st
             optimal=optimal,
             requires=("unified_planning", module),
             install_hint=f"pip install {package}  (it is a dependency of planshape; reinstall planshape)",
-            solver=_make_up_solver(engine, optimal, native_timeout),
+            solver=_make_up_solver(engine, native_timeout),
             up_engine=engine,
         )
     )

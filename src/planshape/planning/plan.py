@@ -12,7 +12,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 from planshape.atoms import AtomLike, canonical
-from planshape.errors import PlanValidationError
+from planshape.errors import PlanValidationError, UnknownActionError
 from planshape.planning.names import closest
 from planshape.planning.task import GroundAction, Task
 
@@ -28,7 +28,9 @@ class Plan:
         actions: canonical action names, e.g. ``("move(halla,hallb)", ...)``.
         cost: the sum of the actions' costs (their length on unit-cost tasks).
         backend: the planner that produced it (``"file"`` for a plan file).
-        status: ``"optimal"`` when the backend guarantees optimality (in cost), else ``"satisficing"``.
+        status: ``"optimal"`` when the planner certified this plan optimal (in cost): a unified-planning
+            engine that returned ``SOLVED_OPTIMALLY``, or ``tarski-bfs`` on a unit-cost task; else
+            ``"satisficing"``. A backend's declared guarantee is :attr:`Backend.optimal`, not this.
         wall_time: seconds the backend took.
         states: the abstract trajectory ω, ``len(actions) + 1`` frozensets of fluent atoms.
     """
@@ -95,7 +97,8 @@ def resolve_action(task: Task, name: AtomLike, *, step: int | None = None) -> Gr
     """The ground action of a name in any accepted spelling.
 
     Raises:
-        PlanValidationError: the task has no such ground action (names the closest one).
+        UnknownActionError: the task has no such ground action (names the closest one); a
+            :class:`~planshape.errors.PlanValidationError`.
     """
     key = canonical(name)
     try:
@@ -108,7 +111,7 @@ def resolve_action(task: Task, name: AtomLike, *, step: int | None = None) -> Gr
             why = f"the task has no action {schema!r} ({closest(schema, schemas)})"
         else:
             why = f"no such ground action of {schema!r} in the task ({closest(key, task.actions)})"
-        raise PlanValidationError(f"{where}{key}: {why}", step=step) from None
+        raise UnknownActionError(f"{where}{key}: {why}", step=step) from None
 
 
 def make_plan(

@@ -11,7 +11,7 @@ import time
 from functools import lru_cache
 from pathlib import Path
 
-from planshape.errors import PlanFileError, PlanValidationError
+from planshape.errors import PlanFileError, PlanValidationError, UnknownActionError
 from planshape.planning.plan import Plan, make_plan
 from planshape.planning.task import Task
 
@@ -106,7 +106,8 @@ def read_plan(task: Task, path: str | Path) -> Plan:
         plan = make_plan(task, names, backend="file", status="satisficing", wall_time=0.0)
     except PlanValidationError as exc:
         line = f" (line {steps[exc.step - 1][2]})" if exc.step is not None else ""
-        cls = PlanFileError if "the task has no" in str(exc) or "no such ground action" in str(exc) else type(exc)
+        # An action the task does not know is a fault of the file; an inapplicable step or an unmet goal is not.
+        cls = PlanFileError if isinstance(exc, UnknownActionError) else type(exc)
         raise cls(f"{path}{line}: {exc}", step=exc.step, atoms=exc.atoms) from None
     if declared is not None and abs(declared - plan.cost) > 1e-9:
         raise PlanFileError(

@@ -12,7 +12,7 @@ from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from planshape.errors import PlannerTimeoutError, UnsolvableError
+from planshape.errors import PlannerTimeoutError, StateLimitError, UnsolvableError
 from planshape.planning.task import GroundAction, Task
 
 
@@ -95,6 +95,7 @@ def breadth_first_plan(bt: BitTask, *, timeout: float | None = None, max_states:
     Raises:
         UnsolvableError: the reachable state space holds no goal state.
         PlannerTimeoutError: ``timeout`` seconds passed first.
+        StateLimitError: more than ``max_states`` states were seen first.
     """
     deadline = None if timeout is None else time.perf_counter() + timeout
     parent: dict[int, tuple[int, int] | None] = {bt.init: None}
@@ -110,7 +111,10 @@ def breadth_first_plan(bt: BitTask, *, timeout: float | None = None, max_states:
                 "raise the timeout or use fast-downward"
             )
         if max_states is not None and len(parent) > max_states:
-            raise PlannerTimeoutError(f"breadth-first search passed its limit of {max_states} states")
+            raise StateLimitError(
+                f"breadth-first search passed its limit of {max_states} states before reaching the goal; "
+                "raise max_states or use fast-downward"
+            )
         for k, succ in bt.successors(state):
             if succ not in parent:
                 parent[succ] = (state, k)

@@ -77,7 +77,9 @@ def test_unsolvable_problem_gives_unsolvable_rows(tmp_path):
         "  (:goal (and (taken flagA))))\n"
     )
     rows = compare_planners((FLAGS_DOMAIN, problem), FAST + ["fast-downward-opt"], timeout=30)
-    assert {r.status for r in rows} == {"unsolvable"}
+    status = {r.backend: r.status for r in rows}
+    # Complete searches prove it; pyperplan's greedy search only gives up, and says so.
+    assert status == {"tarski-bfs": "unsolvable", "fast-downward-opt": "unsolvable", "pyperplan": "no plan found"}
     assert all(r.plan is None and r.length is None for r in rows)
 
 
@@ -96,4 +98,8 @@ def test_compare_with_learning(flags_task, capsys):
     assert code == 0
     out = capsys.readouterr().out
     assert "sarsa return" in out and "low-level steps" in out
-    assert " 74" in out  # the Fig. 5 order C E F B A D is the maze's shortest route
+    # A row's words: backend, status, length, cost, time, states, new states, six flags, low-level steps, ...
+    rows = {line.split()[0]: line.split() for line in out.splitlines() if line.startswith(("tarski-bfs ", "file "))}
+    # The Fig. 5 order C E F B A D is the maze's shortest route (74 steps); tarski-bfs's order is longer.
+    assert rows["file"][7:13] == ["C", "E", "F", "B", "A", "D"] and rows["file"][13] == "74"
+    assert int(rows["tarski-bfs"][13]) > 74

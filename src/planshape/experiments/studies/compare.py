@@ -2,7 +2,7 @@
 
 :func:`compare_planners` runs each backend (every available one but ``file`` by default)
 and returns one :class:`CompareRow` per backend. A backend that fails is a row with its
-status (``unsolvable``, ``time-out``, ``not installed``, ``error``), never an exception.
+status (``unsolvable``, ``no plan found``, ``time-out``, ``not installed``, ``error``), never an exception.
 Two plans of the same length can still shape very differently; the rows say how:
 
 * ``order``: for the flag domain, the flag order the plan implies (its ``take`` actions),
@@ -26,6 +26,7 @@ from typing import Any
 from planshape.envs import get_pair, load_map
 from planshape.envs.routes import flag_label, flag_order, flag_order_cost
 from planshape.errors import (
+    NoPlanFoundError,
     PlannerNotInstalledError,
     PlannerTimeoutError,
     PlanshapeError,
@@ -37,6 +38,7 @@ from planshape.planning.plan import Plan
 from planshape.planning.task import Task
 
 STATUS_UNSOLVABLE = "unsolvable"
+STATUS_NO_PLAN = "no plan found"
 STATUS_TIMEOUT = "time-out"
 STATUS_NOT_INSTALLED = "not installed"
 STATUS_ERROR = "error"
@@ -48,7 +50,8 @@ class CompareRow:
 
     Attributes:
         backend: the backend name.
-        status: ``optimal``, ``satisficing``, ``unsolvable``, ``time-out``, ``not installed`` or ``error``.
+        status: ``optimal``, ``satisficing``, ``unsolvable`` (proved), ``no plan found`` (an incomplete
+            search gave up), ``time-out``, ``not installed`` or ``error``.
         length: plan length (``None`` without a plan).
         cost: plan cost.
         time: planning wall time in seconds (the attempt's time when it failed).
@@ -139,6 +142,8 @@ def run_backend(task: Task, name: str, timeout: float, plan_file: str | Path | N
         return CompareRow(name, STATUS_NOT_INSTALLED, message=str(exc))
     except UnsolvableError as exc:
         return CompareRow(name, STATUS_UNSOLVABLE, time=time.perf_counter() - start, message=str(exc))
+    except NoPlanFoundError as exc:
+        return CompareRow(name, STATUS_NO_PLAN, time=time.perf_counter() - start, message=str(exc))
     except PlannerTimeoutError as exc:
         return CompareRow(name, STATUS_TIMEOUT, time=time.perf_counter() - start, message=str(exc))
     except PlanshapeError as exc:
