@@ -240,6 +240,18 @@ def test_weighted_combination_and_potential_object(flags_task, fig5_plan):
     assert env2.potential is pot
 
 
+def test_combination_gives_each_potential_its_options_and_refuses_the_rest():
+    env = _flag_env(potential={"plan": 1.0, "goal-count": 0.5}, count_predicates=["taken"])
+    (_, plan), (_, goals) = env.potential.terms
+    assert goals.n_atoms == 6  # only the taken(...) goal atoms are counted, not robot-in(roomd)
+    with pytest.raises(ConfigurationError, match=r"count_predicate'.*their options are: count_predicates"):
+        _flag_env(potential={"plan": 1.0, "goal-count": 0.5}, count_predicate=["taken"])
+    with pytest.raises(ConfigurationError, match="did you mean 'count_predicates'"):
+        _flag_env(potential="goal-count", count_predicate=["taken"])
+    with pytest.raises(ConfigurationError, match="does not take option 'count_predicates'"):
+        _flag_env(potential="plan", count_predicates=["taken"])
+
+
 @pytest.mark.filterwarnings("ignore:.*different from the unwrapped")
 def test_shape_env_on_frozenlake_from_gymnasium():
     from planshape.resources import pddl_path

@@ -11,7 +11,7 @@ from planshape.potentials.mdp import (
     mdp_path,
 )
 from planshape.potentials.plan import PlanPotential
-from planshape.potentials.registry import POTENTIALS, build_potential, get_potential_spec
+from planshape.potentials.registry import POTENTIALS, build_potential, get_potential_spec, potential_options
 
 __all__ = [
     "POTENTIALS",
@@ -27,4 +27,5 @@ __all__ = [
     "enumerate_abstract_states",
     "get_potential_spec",
     "mdp_path",
+    "potential_options",
 ]

@@ -1,4 +1,4 @@
-"""Potentials by name, and the "auto" scale.
+"""Potentials by name, their options, and the "auto" scale.
 
 =============  ===============================================================  ============
 name           Φ                                                                auto scale ω
@@ -15,12 +15,20 @@ name           Φ                                                               
 R is the task's maximum return (for the flag maze 600: six flags of 100), the convention of
 the paper's successors: with it, following the plan to the end is worth as much shaping
 as the task's best return.
+
+Each builder declares the options it takes as keyword-only parameters after the three that
+every potential takes (``scale``, ``max_return``, ``predicates``); :func:`build_potential`
+refuses any other option, naming the closest valid one, so a misspelt or misplaced option
+never goes unnoticed. :func:`potential_options` lists a potential's options, for callers
+that hold one set of options for several potentials.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+import inspect
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
 
 from planshape.errors import ConfigurationError
 from planshape.planning.names import closest
@@ -28,48 +36,180 @@ from planshape.planning.plan import Plan
 from planshape.planning.task import Task
 from planshape.potentials.base import Potential, WeightedSum
 from planshape.potentials.goal_count import GoalCountPotential
-from planshape.potentials.mdp import DEFAULT_STATE_LIMIT, MDPPathPotential, MDPPotential, MDPReturnPotential
+from planshape.potentials.mdp import (
+    DEFAULT_STATE_LIMIT,
+    AbstractSpace,
+    MDPPathPotential,
+    MDPPotential,
+    MDPReturnPotential,
+)
 from planshape.potentials.plan import PlanPotential
+
+#: The keyword arguments every builder takes; they are not options.
+_COMMON = ("scale", "max_return", "predicates")
+
+Builder = Callable[..., Potential]
+
+
+def _declared_options(build: Builder) -> frozenset[str]:
+    """The options a builder declares: its keyword-only parameters beyond :data:`_COMMON`."""
+    params = inspect.signature(build).parameters.values()
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
+        raise TypeError(f"builder {build.__name__} must declare its options, not take **kwargs")
+    return frozenset(p.name for p in params if p.kind is inspect.Parameter.KEYWORD_ONLY and p.name not in _COMMON)
 
 
 @dataclass(frozen=True)
 class PotentialSpec:
-    """A registered potential: whether it needs a plan, and how to build it."""
+    """A registered potential: whether it needs a plan, how to build it, and its options.
+
+    Attributes:
+        name: the registry key.
+        needs_plan: whether :func:`build_potential` needs ``plan=``.
+        description: one line for listings.
+        build: ``build(task, plan, *, scale, max_return, predicates, **its options) -> Potential``.
+        options: the option names ``build`` declares (read from its signature).
+    """
 
     name: str
     needs_plan: bool
     description: str
-    build: Callable[..., Potential]
+    build: Builder
+    options: frozenset[str] = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "options", _declared_options(self.build))
 
 
-def _plan_values(plan: Plan, step_values: Iterable[float] | None) -> float:
+def _plan_values(plan: Plan, step_values: Sequence[float] | None) -> float:
     return float(list(step_values)[-1]) if step_values is not None else float(plan.length)
 
 
-def _build_plan(task, plan, *, scale, max_return, predicates, strict=False, step_values=None, **_):
-    top = _plan_values(plan, step_values)
-    s = _auto(scale, max_return, top, "plan")
+def _require_plan(plan: Plan | None, name: str) -> Plan:
+    if plan is None:
+        raise ConfigurationError(f"potential {name!r} needs a plan; pass plan= (from planshape.solve)")
+    return plan
+
+
+def _plan_potential(
+    plan: Plan,
+    *,
+    scale: float | str,
+    max_return: float | None,
+    predicates: frozenset[str] | None,
+    strict: bool,
+    step_values: Sequence[float] | None,
+    name: str,
+) -> PlanPotential:
+    s = _auto(scale, max_return, _plan_values(plan, step_values), name)
     return PlanPotential(plan.states, scale=s, strict=strict, predicates=predicates, step_values=step_values)
 
 
-def _build_plan_strict(task, plan, **kw):
-    return _build_plan(task, plan, strict=True, **kw)
+def _build_plan(
+    task: Task,
+    plan: Plan | None,
+    *,
+    scale: float | str,
+    max_return: float | None,
+    predicates: frozenset[str] | None,
+    step_values: Sequence[float] | None = None,
+) -> PlanPotential:
+    """``plan``: Fig. 1 over the plan's trajectory.
+
+    Options:
+        step_values: the value of each trajectory state, ``len(plan) + 1`` numbers (default
+            the step indices 0, 1, ..., n); the auto scale divides by the last one.
+    """
+    return _plan_potential(_require_plan(plan, "plan"), scale=scale, max_return=max_return, predicates=predicates,
+                           strict=False, step_values=step_values, name="plan")
 
 
-def _build_mdp(task, plan, *, scale, max_return, predicates, max_states=DEFAULT_STATE_LIMIT, space=None, **_):
+def _build_plan_strict(
+    task: Task,
+    plan: Plan | None,
+    *,
+    scale: float | str,
+    max_return: float | None,
+    predicates: frozenset[str] | None,
+    step_values: Sequence[float] | None = None,
+) -> PlanPotential:
+    """``plan-strict``: Fig. 1 over the plan's trajectory, non-plan states at 0.
+
+    Options:
+        step_values: as for ``plan``.
+    """
+    return _plan_potential(_require_plan(plan, "plan-strict"), scale=scale, max_return=max_return,
+                           predicates=predicates, strict=True, step_values=step_values, name="plan-strict")
+
+
+def _build_mdp(
+    task: Task,
+    plan: Plan | None,
+    *,
+    scale: float | str,
+    max_return: float | None,
+    predicates: frozenset[str] | None,
+    max_states: int = DEFAULT_STATE_LIMIT,
+    space: AbstractSpace | None = None,
+) -> MDPPotential:
+    """``mdp``: ω·(d(z0) − d(z)) from the abstract MDP (the plan is not used).
+
+    Options:
+        max_states: refuse (:class:`~planshape.errors.StateLimitError`) to enumerate more
+            abstract states than this.
+        space: a precomputed :class:`~planshape.potentials.mdp.AbstractSpace` of ``task``
+            (then nothing is enumerated).
+    """
     pot = MDPPotential(task, scale=1.0, predicates=predicates, max_states=max_states, space=space)
     pot.scale = _auto(scale, max_return, pot.d0, "mdp")
     return pot
 
 
-def _build_mdp_path(task, plan, *, scale, max_return, predicates, max_states=DEFAULT_STATE_LIMIT, space=None, **_):
+def _build_mdp_path(
+    task: Task,
+    plan: Plan | None,
+    *,
+    scale: float | str,
+    max_return: float | None,
+    predicates: frozenset[str] | None,
+    max_states: int = DEFAULT_STATE_LIMIT,
+    space: AbstractSpace | None = None,
+) -> MDPPathPotential:
+    """``mdp-path``: Fig. 1 over the abstract MDP's best path (the plan is not used).
+
+    Options:
+        max_states: as for ``mdp``.
+        space: as for ``mdp``.
+    """
     pot = MDPPathPotential(task, predicates=predicates, max_states=max_states, space=space)
     pot.scale = _auto(scale, max_return, float(pot.max_step), "mdp-path")
     return pot
 
 
-def _build_mdp_return(task, plan, *, scale, max_return, predicates, end_atoms=None, count_predicates=None,
-                      reward_per_atom=1.0, mdp_gamma=0.99, max_states=DEFAULT_STATE_LIMIT, space=None, **_):
+def _build_mdp_return(
+    task: Task,
+    plan: Plan | None,
+    *,
+    scale: float | str,
+    max_return: float | None,
+    predicates: frozenset[str] | None,
+    end_atoms: Iterable[str] | None = None,
+    count_predicates: Iterable[str] | None = None,
+    reward_per_atom: float = 1.0,
+    mdp_gamma: float = 0.99,
+    max_states: int = DEFAULT_STATE_LIMIT,
+    space: AbstractSpace | None = None,
+) -> MDPReturnPotential:
+    """``mdp-return``: ω·V(z) of the abstract MDP with the task's own end reward (the plan is not used).
+
+    Options:
+        end_atoms: required; the atoms that must hold where the episode may end.
+        count_predicates: the predicates of the goal atoms paid at the end (default: every goal atom).
+        reward_per_atom: the end reward per counted goal atom that holds.
+        mdp_gamma: the abstract MDP's discount.
+        max_states: as for ``mdp``.
+        space: as for ``mdp``.
+    """
     if end_atoms is None:
         raise ConfigurationError("potential 'mdp-return' needs end_atoms= (where the episode may end)")
     pot = MDPReturnPotential(task, end_atoms=end_atoms, count_predicates=count_predicates,
@@ -79,13 +219,43 @@ def _build_mdp_return(task, plan, *, scale, max_return, predicates, end_atoms=No
     return pot
 
 
-def _build_goal_count(task, plan, *, scale, max_return, predicates, count_predicates=None, **_):
+def _build_goal_count(
+    task: Task,
+    plan: Plan | None,
+    *,
+    scale: float | str,
+    max_return: float | None,
+    predicates: frozenset[str] | None,
+    count_predicates: Iterable[str] | None = None,
+) -> GoalCountPotential:
+    """``goal-count``: ω times the number of counted goal atoms true (the plan is not used).
+
+    Options:
+        count_predicates: count only the goal atoms of these predicates (default: every goal
+            atom); ``["taken"]`` on the flag task is the paper's flags(s).
+    """
     pot = GoalCountPotential(task, count_predicates=count_predicates, predicates=predicates)
     pot.scale = _auto(scale, max_return, float(pot.n_atoms), "goal-count")
     return pot
 
 
-def _build_composed(task, plan, *, scale, max_return, predicates, count_predicates=None, step_values=None, **_):
+def _build_composed(
+    task: Task,
+    plan: Plan | None,
+    *,
+    scale: float | str,
+    max_return: float | None,
+    predicates: frozenset[str] | None,
+    count_predicates: Iterable[str] | None = None,
+    step_values: Sequence[float] | None = None,
+) -> WeightedSum:
+    """``composed``: ``plan`` + ``goal-count`` with one ω for both.
+
+    Options:
+        count_predicates: as for ``goal-count``.
+        step_values: as for ``plan``.
+    """
+    plan = _require_plan(plan, "composed")
     goals = GoalCountPotential(task, count_predicates=count_predicates, predicates=predicates)
     s = _auto(scale, max_return, _plan_values(plan, step_values) + goals.n_atoms, "composed")
     goals.scale = s
@@ -133,6 +303,44 @@ def get_potential_spec(name: str) -> PotentialSpec:
         ) from None
 
 
+def potential_options(name: str) -> frozenset[str]:
+    """The options :func:`build_potential` accepts for a registered potential.
+
+    Beyond ``scale``, ``max_return`` and ``predicates``, which every potential takes. A caller
+    holding one set of options for several potentials keeps, for each, those named here.
+
+    Raises:
+        ConfigurationError: unknown name (names the closest one).
+    """
+    return get_potential_spec(name).options
+
+
+def _check_options(spec: PotentialSpec, given: Iterable[str]) -> None:
+    """Refuse the options ``spec`` does not declare, naming the closest valid one."""
+    bad = sorted(set(given) - spec.options)
+    if not bad:
+        return
+    valid = sorted(spec.options)
+    problems = []
+    misplaced = False
+    for option in bad:
+        hint = closest(option, valid) if valid else ""
+        near = f" ({hint})" if hint.startswith("did you mean") else ""
+        owners = [n for n, s in POTENTIALS.items() if option in s.options]
+        if owners:
+            misplaced = True
+            problems.append(f"does not take option {option!r}, an option of {', '.join(owners)}{near}")
+        else:
+            problems.append(f"has no option {option!r}{near}")
+    listing = ", ".join(valid) if valid else "none"
+    advice = (" (to give one set of options to several potentials, keep for each those of potential_options(name))"
+              if misplaced else "")
+    raise ConfigurationError(
+        f"potential {spec.name!r} {', and '.join(problems)}; its options are: {listing} "
+        f"(besides scale, max_return and predicates){advice}"
+    )
+
+
 def build_potential(
     name: str,
     task: Task,
@@ -141,7 +349,7 @@ def build_potential(
     scale: float | str = 1.0,
     max_return: float | None = None,
     predicates: Iterable[str] | None = None,
-    **options,
+    **options: Any,
 ) -> Potential:
     """Build a registered potential.
 
@@ -152,11 +360,17 @@ def build_potential(
         scale: ω, a number or ``"auto"`` (then ``max_return`` is needed; see the table above).
         max_return: the task's maximum return, for ``scale="auto"``.
         predicates: the predicates the abstraction reports.
-        **options: ``count_predicates`` (goal-count, composed, mdp-return), ``max_states`` (mdp, mdp-path),
-            ``end_atoms``, ``reward_per_atom``, ``mdp_gamma`` (mdp-return),
-            ``step_values`` (plan, composed), ``space`` (a precomputed :class:`AbstractSpace`).
+        **options: the potential's own options (:func:`potential_options` lists them):
+            ``step_values`` (plan, plan-strict, composed), ``count_predicates`` (goal-count,
+            composed, mdp-return), ``max_states`` and ``space`` (mdp, mdp-path, mdp-return),
+            ``end_atoms``, ``reward_per_atom`` and ``mdp_gamma`` (mdp-return).
+
+    Raises:
+        ConfigurationError: an unknown potential, a missing plan, or an option the potential
+            does not take (naming the closest valid option and listing them all).
     """
     spec = get_potential_spec(name)
+    _check_options(spec, options)
     if spec.needs_plan and plan is None:
         raise ConfigurationError(f"potential {name!r} needs a plan; pass plan= (from planshape.solve)")
     preds = None if predicates is None else frozenset(p.lower() for p in predicates)

@@ -14,6 +14,7 @@ from planshape.planning.backends import solve
 from planshape.planning.readers import load_task
 from planshape.potentials.base import Potential, WeightedSum
 from planshape.potentials.registry import build_potential, get_potential_spec
+from planshape.potentials.registry import potential_options as options_of
 from planshape.wrappers.shape_reward import ShapeReward
 
 
@@ -57,7 +58,9 @@ def shape_env(
         reader: the PDDL reader, ``"up"`` or ``"tarski"``.
         zero_terminal: Φ = 0 at terminal states (see :class:`ShapeReward`).
         ignore_unknown_atoms: drop atoms the task does not know instead of raising.
-        **potential_options: passed to the potential, e.g. ``count_predicates=["taken"]``.
+        **potential_options: passed to the potential, e.g. ``count_predicates=["taken"]``; an
+            option the potential does not take is a ConfigurationError. A combination gives each
+            of its potentials the options it takes, and refuses an option none of them takes.
 
     Returns:
         The wrapped env; ``env.potential``, ``env.task`` and ``env.plan`` are there to inspect.
@@ -77,15 +80,41 @@ def shape_env(
                 plan_cache.append(solve(task, planner, timeout=timeout))
         return plan_cache[0]
 
+    names = _names_in(potential)
+    if len(names) > 1:
+        # One set of options for a combination: each potential gets those it takes, and an option
+        # none of them takes is an error (a misspelt option must never be dropped silently).
+        taken = set().union(*(options_of(n) for n in names))
+        unused = sorted(set(potential_options) - taken)
+        if unused:
+            raise ConfigurationError(
+                f"no potential of the combination ({', '.join(sorted(names))}) takes option(s) "
+                f"{', '.join(map(repr, unused))}; their options are: {', '.join(sorted(taken)) or 'none'}"
+            )
+
     def build(name: str) -> Potential:
         spec = get_potential_spec(name)
         plan = get_plan() if spec.needs_plan else None
+        options = potential_options
+        if len(names) > 1:
+            options = {k: v for k, v in options.items() if k in spec.options}
         return build_potential(name, task, plan, scale=scale, max_return=max_return, predicates=predicates,
-                               **potential_options)
+                               **options)
 
     pot = potential_from_spec(potential, build)
     return ShapeReward(env, pot, gamma, abstraction=abstraction, task=task, plan=plan_cache[0] if plan_cache else None,
                        zero_terminal=zero_terminal, ignore_unknown_atoms=ignore_unknown_atoms)
+
+
+def _names_in(spec: Any) -> set[str]:
+    """The registered names a potential spec refers to (a name, or names inside a combination)."""
+    if isinstance(spec, str):
+        return {spec}
+    if isinstance(spec, dict):
+        return {k for k in spec if isinstance(k, str)}
+    if isinstance(spec, list | tuple):
+        return {p[1] for p in spec if isinstance(p, tuple | list) and len(p) == 2 and isinstance(p[1], str)}
+    return set()
 
 
 def potential_from_spec(spec: Any, build: Callable[[str], Potential]) -> Potential:

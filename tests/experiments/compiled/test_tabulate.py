@@ -9,7 +9,7 @@ from planshape import load_task, solve
 from planshape.envs import load_map
 from planshape.errors import ConfigurationError
 from planshape.experiments.compiled.tabulate import abstract_atoms, tabulate
-from planshape.potentials import PlanPotential, WeightedSum, build_potential
+from planshape.potentials import PlanPotential, WeightedSum, build_potential, potential_options
 from planshape.resources import pddl_path
 
 
@@ -45,9 +45,8 @@ def fig1_tables(shaping, ids: list[int], max_table: np.ndarray) -> list[float]:
 @pytest.mark.parametrize("name", ["plan", "plan-strict", "mdp", "mdp-path", "goal-count", "composed"])
 def test_tables_match_potential(knowledge, name):
     task, plan, fmap = knowledge
-    pot = build_potential(
-        name, task, plan, scale="auto", max_return=600, predicates=("robot-in", "taken"), count_predicates=("taken",)
-    )
+    options = {"count_predicates": ("taken",)} if "count_predicates" in potential_options(name) else {}
+    pot = build_potential(name, task, plan, scale="auto", max_return=600, predicates=("robot-in", "taken"), **options)
     shaping = tabulate(pot, fmap, 0.99)
     zs = abstract_atoms(fmap.area_names, fmap.flag_names)
     rng = np.random.default_rng(5)

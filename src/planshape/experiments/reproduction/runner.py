@@ -109,7 +109,7 @@ def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = Non
     """The engine tables of one shaping of a config, and a description for the records."""
     from planshape.envs import get_pair, load_map
     from planshape.experiments.compiled.tabulate import tabulate
-    from planshape.potentials import build_potential
+    from planshape.potentials import build_potential, potential_options
 
     pot_name = SHAPING_POTENTIALS[shaping]
     if pot_name is None:
@@ -136,14 +136,16 @@ def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = Non
         plan_desc = f"cost-aware {config.planner}, flags {' '.join(cap.flags)}, low-level cost {cap.cost:g}"
     else:
         task, plan, plan_desc = plan_for(config)
-        options: dict[str, Any] = {}
+        # The flags are what the maze pays for (the paper's flags(s)) ...
+        options: dict[str, Any] = {"count_predicates": ("taken",)}
         if pot_name == "mdp-return":
-            # The maze's own reward: the episode may end in the goal area, paid per flag taken.
-            options = {
+            # ... and the episode may end in the goal area, paid per flag taken.
+            options |= {
                 "end_atoms": [a for a in task.goal if a.startswith("robot-in(")],
                 "reward_per_atom": FLAG_REWARD,
                 "mdp_gamma": config.gamma,
             }
+        accepted = potential_options(pot_name)
         pot = build_potential(
             pot_name,
             task,
@@ -151,8 +153,7 @@ def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = Non
             scale=config.scale,
             max_return=config.max_return,
             predicates=ABSTRACT_PREDICATES,
-            count_predicates=("taken",),
-            **options,
+            **{k: v for k, v in options.items() if k in accepted},
         )
     tables = tabulate(pot, load_map(pair.map_name), config.gamma, config.zero_terminal)
     info = {
