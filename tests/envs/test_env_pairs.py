@@ -1,13 +1,14 @@
 from collections import deque
 
 import pytest
+import unified_planning.io as up_io
 
 from planshape.envs import PAIRS, Pair, get_pair, load_map
 from planshape.envs.flag_maze import FlagMazeEnv, flag_maze_abstraction
 from planshape.errors import ConfigurationError
+from planshape.planning import load_task
+from planshape.potentials import enumerate_abstract_states
 from planshape.resources import pddl_path
-
-up_io = pytest.importorskip("unified_planning.io")
 
 
 @pytest.fixture(scope="module")
@@ -169,14 +170,10 @@ def test_low_level_abstractions_within_abstract_space_independent(up_env):
 
 
 def test_low_level_abstractions_within_enumerated_abstract_space():
-    """Against the potentials package's enumeration (the lead's API)."""
-    mdp = pytest.importorskip("planshape.potentials.mdp")
-    planshape = pytest.importorskip("planshape")
-    if not hasattr(planshape, "load_task") or not hasattr(mdp, "enumerate_abstract_states"):
-        pytest.skip("planshape.load_task / enumerate_abstract_states not written yet")
+    """Against the enumeration the abstract-MDP potentials use."""
     pair = get_pair("correct")
-    task = planshape.load_task(pddl_path(pair.domain), pddl_path(pair.problem))
-    states = {frozenset(s) for s in mdp.enumerate_abstract_states(task, predicates=flag_maze_abstraction.predicates)}
+    task = load_task(pddl_path(pair.domain), pddl_path(pair.problem))
+    states = {frozenset(s) for s in enumerate_abstract_states(task, predicates=flag_maze_abstraction.predicates)}
     assert len(states) == 448
     low = reachable_low_level_abstractions(FlagMazeEnv(map_name=pair.map_name))
     assert low <= states

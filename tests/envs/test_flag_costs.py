@@ -61,4 +61,6 @@ def test_cost_aware_plan_repairs_wrong_sequence_and_learns():
     cap = cost_aware_plan("wrong-sequence", "symk-opt")
     assert cap.cost == 73 and cap.flags[-1] == "flagd"
     res = cost_aware_learning("wrong-sequence", "sarsa", runs=2, episodes=300)
-    assert res["cost"] == 73 and res["runs"] == 2 and res["flags_mean"] >= 0
+    assert res["cost"] == 73 and res["runs"] == 2 and res["window"] == 60
+    # The repaired order is learnt: most flags are collected in the last fifth of a short run.
+    assert res["flags_order"].split()[-1] == "flagd" and res["flags_mean"] > 4

@@ -4,8 +4,9 @@ from pathlib import Path
 import pytest
 
 import planshape
-from paths import CORPUS, FLAGS_DOMAIN, FLAGS_PROBLEM, PDDL
+from paths import CORPUS, CORPUS_REQUIRED, FLAGS_DOMAIN, FLAGS_PROBLEM, PDDL
 from planshape import PDDLError, PlanshapeError, UnsupportedPDDLError, load_task
+from planshape.planning.names import check_files
 
 
 def _pairs_in_pddl():
@@ -38,6 +39,14 @@ def test_readers_agree_on_project_pddl(domain, problem):
             load_task(domain, problem, reader="tarski")
         return
     _same(up, load_task(domain, problem, reader="tarski"))
+
+
+def test_corpus_is_there_where_required():
+    # Without this, a CI machine missing the corpus would skip its tests and pass.
+    if not CORPUS_REQUIRED:
+        pytest.skip("PLANSHAPE_REQUIRE_CORPUS is not set (CI sets it)")
+    assert CORPUS.is_dir(), f"the IPC corpus is required here but {CORPUS} is absent (set PLANSHAPE_CORPUS)"
+    assert len(_corpus_pairs()) >= 10
 
 
 @pytest.mark.skipif(not CORPUS.is_dir(), reason="../shared/pddl-corpus is absent")
@@ -82,7 +91,6 @@ def _write(tmp_path, name, text):
     return p
 
 
-@pytest.mark.parametrize("reader", ["up", "tarski"])
 @pytest.mark.parametrize(
     "old,new,where,expect",
     [
@@ -94,14 +102,16 @@ def _write(tmp_path, name, text):
         ("(robot-in ?from)", "(robot-in ?from ?to)", "domain", ("takes 1 argument(s), found 2",)),
     ],
 )
-def test_undefined_names_are_named_with_position(tmp_path, reader, old, new, where, expect):
+def test_undefined_names_are_named_with_position(tmp_path, old, new, where, expect):
+    # planshape's own name check catches these before any reader runs, so the reader does not matter:
+    # the error is the check's (the same from check_files alone), and it names no reader.
     src = FLAGS_PROBLEM if where == "problem" else FLAGS_DOMAIN
     text = src.read_text()
     assert old in text
     bad = _write(tmp_path, f"bad-{where}.pddl", text.replace(old, new, 1))
     d, p = (FLAGS_DOMAIN, bad) if where == "problem" else (bad, FLAGS_PROBLEM)
     with pytest.raises(PDDLError) as info:
-        load_task(d, p, reader=reader)
+        load_task(d, p)
     err = info.value
     assert err.path == str(bad)
     line = text.replace(old, new, 1)[: text.index(old)].count("\n") + 1
@@ -109,6 +119,38 @@ def test_undefined_names_are_named_with_position(tmp_path, reader, old, new, whe
     assert err.column is not None
     for e in expect:
         assert e in str(err)
+    assert "reader" not in err.reason
+    with pytest.raises(PDDLError) as pre:
+        check_files(str(d), str(p))
+    assert str(pre.value) == str(err)
+
+
+# Files planshape's name check accepts but one reader rejects (seen with unified-planning 1.3 and tarski 0.9).
+READER_ONLY = {
+    # unified-planning's grammar wants at least one requirement in (:requirements ...).
+    "up": ("domain", "(:requirements :strips :typing)", "(:requirements)"),
+    # tarski wants every parent type declared itself; here 'area' is only a parent.
+    "tarski": ("domain", "(:types area flag)", "(:types hall room - area flag)"),
+}
+LABEL = {"up": "unified-planning's reader", "tarski": "tarski's reader"}
+
+
+@pytest.mark.parametrize("reader", ["up", "tarski"])
+def test_reader_rejection_names_that_reader(tmp_path, reader):
+    where, old, new = READER_ONLY[reader]
+    text = FLAGS_DOMAIN.read_text()
+    assert old in text
+    bad = _write(tmp_path, "d.pddl", text.replace(old, new, 1))
+    check_files(str(bad), str(FLAGS_PROBLEM))  # the name check lets it through: the reader is what rejects it
+    with pytest.raises(PDDLError) as info:
+        load_task(bad, FLAGS_PROBLEM, reader=reader)
+    msg = info.value.reason
+    other = "tarski" if reader == "up" else "up"
+    assert msg.startswith(f"{LABEL[reader]} rejects")
+    assert f"{LABEL[other]} accepts it: use reader={other!r}" in msg
+    assert info.value.path == str(bad)
+    task = load_task(bad, FLAGS_PROBLEM, reader=other)
+    assert len(task.actions) == len(load_task(FLAGS_DOMAIN, FLAGS_PROBLEM, reader=other).actions)
 
 
 def test_unbalanced_parenthesis(tmp_path):
@@ -135,13 +177,17 @@ def test_misspelt_action_keyword(tmp_path):
         load_task(bad, FLAGS_PROBLEM)
 
 
-def test_reader_rejection_names_reader(tmp_path):
+@pytest.mark.parametrize("reader", ["up", "tarski"])
+def test_rejection_by_both_readers_names_the_chosen_one_first(tmp_path, reader):
+    # (either ...) types pass the name check; neither reader accepts them.
     bad = _write(tmp_path, "d.pddl", FLAGS_DOMAIN.read_text().replace("(robot-in ?a - area)",
                                                                      "(robot-in ?a - (either area flag))"))
-    for reader in ("up", "tarski"):
-        with pytest.raises(PDDLError) as info:
-            load_task(bad, FLAGS_PROBLEM, reader=reader)
-        assert "reader rejects" in str(info.value)
+    check_files(str(bad), str(FLAGS_PROBLEM))
+    other = "tarski" if reader == "up" else "up"
+    with pytest.raises(PDDLError) as info:
+        load_task(bad, FLAGS_PROBLEM, reader=reader)
+    assert info.value.reason.startswith(f"{LABEL[reader]} rejects")
+    assert f"{LABEL[other]} rejects it too" in info.value.reason
 
 
 def test_errors_share_one_root():

@@ -1,10 +1,10 @@
-"""Differential tests: the compiled engine against the generic path (gymnasium env + shaping wrapper + Python learners).
+"""The compiled engine on small random worlds, against a plain-Python reference.
 
-TEMPORARY: ``ArrayFlagMaze`` and ``ReferenceShaping`` below are test-only stand-ins written
-before ``planshape.wrappers.ShapeReward`` existed. ``ArrayFlagMaze`` lets the test use small
-random worlds given as arrays; the real ``FlagMazeEnv`` is also checked (``test_real_env``)
-when it is importable. Switch ``ReferenceShaping`` to ``planshape.wrappers.ShapeReward``
-once that lands (it must compute ``r_env + (gamma * Phi(s') - Phi(s))`` in that float order).
+``ArrayFlagMaze`` (the flag maze's dynamics over arrays) and ``ReferenceShaping`` (F over the
+engine's own tables, ``r_env + (gamma * Phi(s') - Phi(s))`` in that float order) are written
+here, independently of the package, so that random worlds and random shaping tables, which no
+PDDL task produces, can be checked too. The real pipeline (gymnasium env, ShapeReward, the
+potentials built from PDDL) against the engine is ``test_differential.py``.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from gymnasium import spaces
 from gymnasium.wrappers import TimeLimit
 
 from planshape.agents import DynaQ, Sarsa, epsilon_array, linear_epsilon, train
+from planshape.envs import FlagMazeEnv
 from planshape.experiments.compiled.engine import (
     EngineState,
     Learner,
@@ -30,12 +31,12 @@ MOVES = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
 
 
 # ---------------------------------------------------------------------------------------
-# TEMPORARY test-only references (see module docstring)
+# Test-only references (see the module docstring)
 # ---------------------------------------------------------------------------------------
 
 
 class ArrayFlagMaze(gym.Env):
-    """TEMPORARY: the flag maze over arrays, same dynamics as FlagMazeEnv."""
+    """The flag maze over arrays, the same dynamics as FlagMazeEnv."""
 
     def __init__(self, world: World) -> None:
         self.w = world
@@ -65,7 +66,7 @@ class ArrayFlagMaze(gym.Env):
 
 
 class ReferenceShaping(gym.Wrapper):
-    """TEMPORARY: Fig. 1 plan potential + static table, potential-based shaping, in plain Python."""
+    """Fig. 1 plan potential + static table, potential-based shaping, in plain Python."""
 
     def __init__(self, env: gym.Env, world: World, shaping: Shaping) -> None:
         super().__init__(env)
@@ -287,11 +288,7 @@ def test_bench_engine_runs() -> None:
 
 
 def test_real_env() -> None:
-    flag_maze = pytest.importorskip("planshape.envs.flag_maze")
-    try:
-        base = flag_maze.FlagMazeEnv("correct")
-    except Exception as exc:  # the map is still being written
-        pytest.skip(f"FlagMazeEnv('correct') not available: {exc}")
+    base = FlagMazeEnv("correct")
     world = World.from_env(base, max_episode_steps=300)
     shaping = potentials(world, 12)["plan+static"]
     env = ReferenceShaping(TimeLimit(base, max_episode_steps=300), world, shaping)

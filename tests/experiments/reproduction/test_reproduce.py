@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import zlib
 from pathlib import Path
 
@@ -187,7 +186,6 @@ def test_verdicts_disagree_and_partly():
 def test_every_config_has_a_home():
     names = set(default_configs())
     assert {"fig3", "fig7", "plan-too-long-sarsa", "mdp-path-sarsa", "wrong-sequence-dyna"} <= names
-    assert os.cpu_count()
 
 
 def test_mdp_return_row_swaps_the_mdp_shaping():
