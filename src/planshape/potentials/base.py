@@ -2,15 +2,17 @@
 
 A potential is called with the abstract state z (a frozenset of canonical atoms) each
 time the agent enters a state, in order, so that potentials with memory (Fig. 1 of the
-paper) can keep it. ``reset()`` marks the start of an episode; ``reset_memory()`` forgets
-what is kept across episodes.
+paper) can keep it. ``begin_episode(observation, info)`` hands the episode's first low-level
+observation to potentials that depend on the episode (one plan per problem); ``reset()`` marks
+the start of an episode; ``reset_memory()`` forgets what is kept across episodes.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from numbers import Real
+from typing import Any
 
 from planshape.atoms import restrict
 from planshape.errors import ConfigurationError
@@ -29,6 +31,13 @@ class Potential(ABC):
     predicates: frozenset[str] | None = None
     is_static: bool = True
     name: str = "potential"
+
+    def begin_episode(self, observation: Any, info: Mapping[str, Any]) -> None:  # noqa: B027
+        """See the episode's first observation and info, before ``reset()`` and Φ(z0).
+
+        :class:`~planshape.wrappers.ShapeReward` calls it at every reset. Potentials that
+        follow the episode (a plan per problem) choose their plan here; others ignore it.
+        """
 
     def reset(self) -> None:  # noqa: B027 - a no-op is the right default for potentials without memory
         """Start a new episode (potentials without memory ignore it)."""
@@ -88,6 +97,11 @@ class WeightedSum(Potential):
         if not isinstance(other, Potential):
             return NotImplemented
         return WeightedSum([*self.terms, (1.0, other)])
+
+    def begin_episode(self, observation: Any, info: Mapping[str, Any]) -> None:
+        """Hand the episode's start to every term."""
+        for _, p in self.terms:
+            p.begin_episode(observation, info)
 
     def reset(self) -> None:
         """Reset every term."""

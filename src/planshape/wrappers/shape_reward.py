@@ -176,6 +176,7 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict]:
         """Reset the env and start a new episode of the potential (Fig. 1's ``last`` = 0)."""
         observation, info = self.env.reset(seed=seed, options=options)
+        self.potential.begin_episode(observation, info)
         self.potential.reset()
         self._phi, z = self._enter(observation, info)
         info = dict(info)
