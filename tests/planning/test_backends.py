@@ -37,8 +37,9 @@ def test_every_backend_solves_flags_and_replays_to_goal(flags_task, name):
     assert plan.cost == plan.length
     assert plan.wall_time >= 0
     # The flag task has no quality metric, so every unified-planning engine, the optimal ones
-    # included, reports SOLVED_SATISFICING; only tarski-bfs certifies its (unit-cost) plan optimal.
-    assert plan.status == ("optimal" if name == "tarski-bfs" else "satisficing")
+    # included, answers SOLVED_SATISFICING; the optimal ones declare the guarantee for this kind
+    # of task (UP's metadata), and that is what labels their plans optimal, as tarski-bfs's.
+    assert plan.status == ("optimal" if name in OPTIMAL else "satisficing")
 
 
 @pytest.mark.parametrize("name,status", [("fast-downward", "satisficing"), ("fast-downward-opt", "optimal"),

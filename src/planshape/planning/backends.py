@@ -16,18 +16,26 @@ name                   guarantee    what runs
 =====================  ===========  =========================================================
 
 \\* optimal in plan length; on tasks with action costs it is only satisficing.
+
+Planner processes (Fast Downward, SymK) run in a private temporary folder each, removed afterwards,
+so solves started at once in one current folder never see each other's files and nothing is
+written into the current folder.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib.util
 import multiprocessing
 import os
+import shutil
 import signal
+import sys
+import tempfile
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -132,6 +140,10 @@ def solve(
         timeout: seconds before :class:`~planshape.errors.PlannerTimeoutError`; ``None`` waits.
         plan_file: with ``planner="file"``, the IPC plan file to read.
 
+    A planner process runs in a private folder under the system's temporary folder (``TMPDIR``),
+    removed when it ends, also on an error or a time-out; solves may run at once in one current
+    folder (e.g. in the workers of a vectorised env), and none writes into it.
+
     Raises:
         UnknownPlannerError: no backend has that name.
         PlannerNotInstalledError: the backend is not installed here.
@@ -175,29 +187,120 @@ def _status_enum() -> type[PlanGenerationResultStatus]:
     return PlanGenerationResultStatus
 
 
+# ----------------------------------------------------------------------------- private working folders
+#
+# Fast Downward and SymK write their intermediate files (output.sas) into the folder they run in, and
+# unified-planning starts them (PDDLPlanner._solve -> subprocess.Popen, no cwd=) in the caller's current
+# folder. Planners started at once in one folder (a SubprocVecEnv of shaped envs) then read each other's
+# output.sas: false "unsolvable" proofs, invalid plans, crashes. So every run gets a private folder that is
+# removed afterwards. How the planner gets into it:
+# - not os.chdir: the current folder belongs to the whole process, its other threads included;
+# - not a forked child per run that changes its own folder: forking a process with threads (torch, SB3's
+#   workers) can deadlock, and Windows has no fork;
+# - not an engine option: up-fast-downward passes no driver option through (FD's --sas-file would
+#   cover only one file anyway), and UP's own temporary folder only holds the PDDL and plan files;
+# - so the engine's command line is prefixed with a tiny launcher that enters the private folder and
+#   execs the planner. The planner process keeps the pid (and the session) UP started, so UP's time-out
+#   still kills its process group, and the launcher is the only process whose folder changes. Its cost is
+#   one interpreter start-up without site (about 20 ms) per planner run.
+# Backends that run in this process (pyperplan, tarski-bfs, file) start no planner process and write no file.
+
+_LAUNCHER = (
+    "import os, sys\n"
+    "os.chdir(sys.argv[1])\n"
+    # Windows has no exec that keeps the pid, the pipes and the exit code: run the planner and forward.
+    "if os.name == 'nt':\n"
+    "    import subprocess\n"
+    "    sys.exit(subprocess.call(sys.argv[2:]))\n"
+    "os.execv(sys.argv[2], sys.argv[2:])\n"
+)
+
+
+@contextlib.contextmanager
+def _private_folder() -> Iterator[str]:
+    """A fresh folder under the system's temporary folder (``TMPDIR``), removed on the way out.
+
+    Removed also after an error or a time-out; a planner process that is still dying may write into it
+    for a moment after it was killed, hence the retries.
+    """
+    path = tempfile.mkdtemp(prefix="planshape-planner-")
+    try:
+        yield path
+    finally:
+        for attempt in range(5):
+            try:
+                shutil.rmtree(path)
+                break
+            except FileNotFoundError:
+                break
+            except OSError:
+                time.sleep(0.05 * (attempt + 1))
+        else:
+            warnings.warn(f"could not remove the planner's working folder {path}; remove it by hand",
+                          stacklevel=3)
+
+
+def _launch_in(workdir: str, make_cmd: Callable[..., list[str]], *args: Any) -> list[str]:
+    cmd = list(make_cmd(*args))
+    # The launcher changes folder before it execs cmd[0]: a relative program path would then be wrong.
+    program = cmd[0] if os.path.isabs(cmd[0]) else (shutil.which(cmd[0]) or os.path.abspath(cmd[0]))
+    return [sys.executable, "-I", "-S", "-c", _LAUNCHER, workdir, program, *cmd[1:]]
+
+
+def _run_planner_in(planner: Any, workdir: str) -> None:
+    """Make a unified-planning engine start its planner process in ``workdir`` (see the comment above).
+
+    Raises:
+        PlanningError: the engine starts a planner process but not through the hook this relies on
+            (a unified-planning release that changed it); running it anyway would write into the
+            current folder.
+    """
+    from unified_planning.engines import PDDLPlanner
+
+    if not isinstance(planner, PDDLPlanner):
+        return  # an engine in this process (pyperplan): it starts no planner process
+    hooks = [name for name in ("_get_cmd", "_get_anytime_cmd") if callable(getattr(planner, name, None))]
+    if "_get_cmd" not in hooks:
+        raise PlanningError(
+            f"{type(planner).__name__} has no _get_cmd, so planshape cannot give it a private working folder "
+            "and will not let it write into the current folder; install the unified-planning version "
+            "planshape requires (see pyproject.toml)"
+        )
+    for name in hooks:
+        # An instance attribute shadows the class's method, for this engine object only.
+        setattr(planner, name, functools.partial(_launch_in, workdir, getattr(planner, name)))
+
+
 def _up_solve_raw(
-    engine: str, problem: Any, timeout: float | None
+    engine: str, problem: Any, timeout: float | None, workdir: str | None = None
 ) -> tuple[PlanGenerationResultStatus, list[tuple[str, ...]], str]:
-    """Run a UP engine; return (its result status, the plan's actions, log text)."""
+    """Run a UP engine; return (its result status, the plan's actions, log text).
+
+    ``workdir``: the folder the planner process runs in; ``None`` makes a private one for this run.
+    """
     from unified_planning.shortcuts import OneshotPlanner, get_environment
 
     env = get_environment()
     env.credits_stream = None  # the engines' credit banners stay quiet
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # e.g. pyperplan's "does not support timeout"
-        with OneshotPlanner(name=engine) as planner:
-            result = planner.solve(problem, timeout=timeout, output_stream=None)
+    with contextlib.ExitStack() as stack:
+        if workdir is None:
+            workdir = stack.enter_context(_private_folder())
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # e.g. pyperplan's "does not support timeout"
+            with OneshotPlanner(name=engine) as planner:
+                _run_planner_in(planner, workdir)
+                result = planner.solve(problem, timeout=timeout, output_stream=None)
     logs = "\n".join(str(log.message) for log in (result.log_messages or []))
     actions = _up_plan_actions(result.plan) if result.plan is not None else []
     return result.status, actions, logs
 
 
-def _forked(engine: str, problem: Any, timeout: float | None, conn: Any) -> None:
+def _forked(engine: str, problem: Any, timeout: float | None, conn: Any, workdir: str | None = None) -> None:
     # A session of its own, so that the parent can stop this process and anything it starts at once.
     with contextlib.suppress(OSError):
         os.setsid()
     try:
-        conn.send(("ok", _up_solve_raw(engine, problem, timeout)))
+        conn.send(("ok", _up_solve_raw(engine, problem, timeout, workdir)))
     except Exception as exc:  # report, the parent raises
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
     finally:
@@ -215,7 +318,7 @@ def _stop(proc: Any) -> None:
 
 
 def _run_in_child(
-    engine: str, problem: Any, timeout: float
+    engine: str, problem: Any, timeout: float, workdir: str | None = None
 ) -> tuple[PlanGenerationResultStatus, list[tuple[str, ...]], str]:
     """Run a UP engine in a forked child, stopped after ``timeout`` seconds.
 
@@ -225,7 +328,7 @@ def _run_in_child(
     status = _status_enum()
     ctx = multiprocessing.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_forked, args=(engine, problem, timeout, child), daemon=True)
+    proc = ctx.Process(target=_forked, args=(engine, problem, timeout, child, workdir), daemon=True)
     proc.start()
     child.close()
     try:
@@ -245,22 +348,43 @@ def _run_in_child(
     return payload
 
 
+def _guarantees_optimal(engine: str, problem: Any) -> bool:
+    """Whether the UP engine declares a cost-optimality guarantee for this problem's kind.
+
+    Fast Downward's and SymK's optimal configurations answer ``SOLVED_SATISFICING`` for plans
+    they are guaranteed to have found optimally; their declared guarantee (UP's engine
+    metadata) is what tells.
+    """
+    from unified_planning.engines import OptimalityGuarantee
+    from unified_planning.shortcuts import get_environment
+
+    cls = get_environment().factory.engine(engine)
+    return bool(cls.satisfies(OptimalityGuarantee.SOLVED_OPTIMALLY) and cls.supports(problem.kind))
+
+
 def _make_up_solver(engine: str, native_timeout: bool) -> Solver:
     def solver(task: Task, timeout: float | None, options: dict) -> Plan:
         status = _status_enum()
         problem = _up_problem(task)
         start = time.perf_counter()
-        if timeout is not None and not native_timeout:
-            result, actions, logs = _run_in_child(engine, problem, timeout)
-        else:
-            try:
-                result, actions, logs = _up_solve_raw(engine, problem, timeout)
-            except Exception as exc:
-                raise PlanningError(f"planner {engine!r} failed on {task.name}: {type(exc).__name__}: {exc}") from None
+        # Made here, in this process, so that it is removed even when a child running the engine is killed.
+        with _private_folder() as workdir:
+            if timeout is not None and not native_timeout:
+                result, actions, logs = _run_in_child(engine, problem, timeout, workdir)
+            else:
+                try:
+                    result, actions, logs = _up_solve_raw(engine, problem, timeout, workdir)
+                except PlanningError:
+                    raise
+                except Exception as exc:
+                    raise PlanningError(
+                        f"planner {engine!r} failed on {task.name}: {type(exc).__name__}: {exc}"
+                    ) from None
         wall = time.perf_counter() - start
         if result in (status.SOLVED_SATISFICING, status.SOLVED_OPTIMALLY):
-            # Optimal only when the engine says so for this plan, whatever the backend promises.
-            label = OPTIMAL if result is status.SOLVED_OPTIMALLY else SATISFICING
+            # Optimal when the engine says so for this plan, or guarantees it for this kind of task.
+            certified = result is status.SOLVED_OPTIMALLY or _guarantees_optimal(engine, problem)
+            label = OPTIMAL if certified else SATISFICING
             return make_plan(task, actions, backend=_NAMES[engine], status=label, wall_time=wall)
         if result is status.UNSOLVABLE_PROVEN:
             raise UnsolvableError(

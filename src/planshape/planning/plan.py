@@ -29,8 +29,9 @@ class Plan:
         cost: the sum of the actions' costs (their length on unit-cost tasks).
         backend: the planner that produced it (``"file"`` for a plan file).
         status: ``"optimal"`` when the planner certified this plan optimal (in cost): a unified-planning
-            engine that returned ``SOLVED_OPTIMALLY``, or ``tarski-bfs`` on a unit-cost task; else
-            ``"satisficing"``. A backend's declared guarantee is :attr:`Backend.optimal`, not this.
+            engine that returned ``SOLVED_OPTIMALLY`` or that declares the optimality guarantee
+            for this kind of task (UP's engine metadata), or ``tarski-bfs`` on a unit-cost task;
+            else ``"satisficing"``.
         wall_time: seconds the backend took.
         states: the abstract trajectory ω, ``len(actions) + 1`` frozensets of fluent atoms.
     """
