@@ -32,4 +32,4 @@ def test_readme_example_runs(tmp_path, monkeypatch):
     exec(block, namespace)
     env = namespace["env"]
     _, info = env.reset(seed=0)
-    assert info["plan_step"] == 0 and env.plan.length == 16
+    assert info["planshape"]["plan_step"] == 0 and env.plan.length == 16

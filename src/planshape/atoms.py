@@ -8,7 +8,7 @@ Every user-facing function accepts atoms as strings in any case and spacing
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 from planshape.errors import ConfigurationError
 
@@ -65,6 +65,60 @@ def canonical_set(atoms: Iterable[AtomLike]) -> frozenset[str]:
     if isinstance(atoms, str | tuple):
         atoms = [atoms]
     return frozenset(canonical(a) for a in atoms)
+
+
+class CanonicalCache:
+    """:func:`canonical_set` with a memory: an abstraction reports the same few atom sets again and again.
+
+    Reports of the immutable kinds (a ``frozenset``, a single string or tuple, which is one
+    atom as for :func:`canonical_set`) are remembered as they are, lists and sets by their
+    items; anything else (a generator, say) is read into a list and canonicalised every time,
+    as are reports whose atoms cannot be hashed. ``then``, when given, is applied to the
+    canonical set before it is remembered (the wrapper checks atoms against the task there),
+    so a repeated report costs one dictionary lookup. The memory is cleared when it holds
+    ``max_size`` reports, so an abstraction that never repeats itself costs time, not
+    unbounded memory.
+
+    Args:
+        then: a function of the canonical set whose result is returned (and remembered).
+        max_size: the most reports remembered.
+    """
+
+    def __init__(
+        self, then: Callable[[frozenset[str]], frozenset[str]] | None = None, max_size: int = 100_000
+    ) -> None:
+        self.then = then
+        self.max_size = int(max_size)
+        # Separate memories, so that a list of atoms and a tuple (one atom) with the same items differ.
+        # Both are cleared in place, never replaced: callers may keep references for a quicker lookup.
+        self._memo: dict[object, frozenset[str]] = {}
+        self._memo_items: dict[object, frozenset[str]] = {}
+
+    def __call__(self, atoms: Iterable[AtomLike]) -> frozenset[str]:
+        """The canonical spellings of ``atoms``, as :func:`canonical_set` gives them (then ``then``)."""
+        t = type(atoms)
+        if t is frozenset or t is str or t is tuple:
+            memo, key = self._memo, atoms
+        elif t is list:
+            memo, key = self._memo_items, tuple(atoms)
+        elif t is set:
+            memo, key = self._memo_items, frozenset(atoms)
+        else:
+            return self._compute(list(atoms))  # read once: it may be a generator
+        try:
+            return memo[key]
+        except KeyError:
+            z = self._compute(atoms)
+            if len(memo) >= self.max_size:
+                memo.clear()
+            memo[key] = z
+            return z
+        except TypeError:  # unhashable atoms (lists): no memory for them
+            return self._compute(atoms)
+
+    def _compute(self, atoms: Iterable[AtomLike]) -> frozenset[str]:
+        z = canonical_set(atoms)
+        return z if self.then is None else self.then(z)
 
 
 def predicate_of(atom: str) -> str:

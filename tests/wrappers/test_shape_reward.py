@@ -119,13 +119,13 @@ def test_shaping_telescopes(zero_terminal, ending):
     route = _route_to_goal(env.unwrapped) if ending == "terminated" else list(
         np.random.default_rng(1).integers(0, 8, 40))
     _, info = env.reset(seed=0)
-    phi0 = info["potential"]
+    phi0 = info["planshape"]["potential"]
     total, discount, phis = 0.0, 1.0, [phi0]
     for a in route:
         _, r, term, trunc, info = env.step(int(a))
-        total += discount * info["shaping"]
-        assert r == info["env_reward"] + info["shaping"]
-        phis.append(info["potential"])
+        total += discount * info["planshape"]["shaping"]
+        assert r == info["planshape"]["env_reward"] + info["planshape"]["shaping"]
+        phis.append(info["planshape"]["potential"])
         discount *= gamma
         if term or trunc:
             break
@@ -134,33 +134,33 @@ def test_shaping_telescopes(zero_terminal, ending):
     assert total == pytest.approx(discount * last - phi0, abs=1e-9)
     if ending == "terminated":
         assert len(route) == 8
-        assert info["env_reward"] == 100.0 * len(info["flags"])
+        assert info["planshape"]["env_reward"] == 100.0 * len(info["flags"])
 
 
 def test_fig1_dynamics_through_the_wrapper_across_episodes():
     env = _flag_env(scale=1.0)
     # Episode 1: hallA (step 0) -> hallB (step 1) via the door (5,5)/(5,6), then up into roomA via (3,6)/(3,5).
     _, info = env.reset(seed=0)
-    assert info["potential"] == 0 and info["plan_step"] == 0
+    assert info["planshape"]["potential"] == 0 and info["planshape"]["plan_step"] == 0
     for a in [2]:  # E: (5,4) -> (5,5)
         _, _, _, _, info = env.step(a)
     _, _, _, _, info = env.step(2)  # (5,6): hallB
-    assert info["area"] == "hallB" and info["plan_step"] == 1 and info["potential"] == 1
+    assert info["area"] == "hallB" and info["planshape"]["plan_step"] == 1 and info["planshape"]["potential"] == 1
     for a in [0, 0]:  # N, N: (3,6)
         _, _, _, _, info = env.step(a)
     _, _, _, _, info = env.step(6)  # W through the door to (3,5): roomA, no flags: not a plan state
-    assert info["area"] == "roomA" and info["plan_step"] is None
-    assert info["potential"] == 1  # last = 1 > Max = 0: Max(roomA, {}) = 1
+    assert info["area"] == "roomA" and info["planshape"]["plan_step"] == -1
+    assert info["planshape"]["potential"] == 1  # last = 1 > Max = 0: Max(roomA, {}) = 1
     pot = env.potential
     key = frozenset({"robot-in(rooma)"})
     assert pot.max[key] == 1
     # Episode 2: straight into roomA through (4,4)/(3,4): Max(roomA) = 1 > last = 0.
     _, info = env.reset()
-    assert info["potential"] == 0
+    assert info["planshape"]["potential"] == 0
     _, _, _, _, info = env.step(0)  # N: (4,4) still hallA
     _, r, _, _, info = env.step(0)  # N: (3,4) roomA
-    assert info["area"] == "roomA" and info["potential"] == 1
-    assert info["shaping"] == pytest.approx(0.99 * 1 - 0)
+    assert info["area"] == "roomA" and info["planshape"]["potential"] == 1
+    assert info["planshape"]["shaping"] == pytest.approx(0.99 * 1 - 0)
     assert pot.last == 1
 
 
@@ -173,7 +173,7 @@ def test_check_env_and_vector_env():
     obs, infos = vec.reset(seed=[1, 2])
     obs, rewards, term, trunc, infos = vec.step(np.array([2, 2]))
     assert rewards.shape == (2,)
-    assert "shaping" in infos
+    assert "shaping" in infos["planshape"]
 
 
 def test_spec_records_constructor_args():
@@ -263,7 +263,7 @@ def test_shape_env_on_frozenlake_from_gymnasium():
     assert env.plan.length == 3
     env.reset(seed=0)
     _, r, _, _, info = env.step(1)  # down: row 1, plan step 1
-    assert info["plan_step"] == 1 and r == pytest.approx(0.95 * 1 - 0)
+    assert info["planshape"]["plan_step"] == 1 and r == pytest.approx(0.95 * 1 - 0)
     check_env(env, skip_render_check=True)
 
 
@@ -293,7 +293,7 @@ def test_ignore_unknown_atoms_warns_once():
         for _ in range(3):
             env.step(2)
     assert len([w for w in caught if "ignoring atoms" in str(w.message)]) == 1
-    assert info["abstract_state"] == {"robot-in(halla)"}
+    assert info["planshape"]["abstract_state"] == {"robot-in(halla)"}
 
 
 @pytest.mark.parametrize("gamma", [0, 1.5, "0.99", None, True])

@@ -21,6 +21,7 @@ Dyna-Q's planning draws ``int(rng.random() * n_seen)`` per simulated update (see
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -28,6 +29,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from planshape.errors import ConfigurationError
+from planshape.wrappers.shape_reward import find_shape_reward
 
 #: The paper's parameters (Section V).
 DEFAULT_ALPHA = 0.1
@@ -163,8 +165,8 @@ class TrainResult:
     """Per-episode records of a training run (arrays of length ``episodes``).
 
     Attributes:
-        env_return: sum of the environment's own reward (``info["env_reward"]`` when a shaping
-            wrapper provides it, else the reward the agent received).
+        env_return: sum of the environment's own reward (``info["planshape"]["env_reward"]`` when
+            a shaping wrapper provides it, else the reward the agent received).
         shaped_return: sum of the reward the agent received (shaped, when shaping is on).
         steps: number of steps of each episode.
         flags: ``len(info["flags"])`` at the episode's last step, ``nan`` without that key.
@@ -181,6 +183,20 @@ class TrainResult:
 def _state_index(obs: Any) -> int:
     # Discrete observations arrive as numpy ints (or 0-d arrays); the tables need a plain index.
     return int(obs)
+
+
+def _warn_discount_mismatch(env: Any, agent: Any) -> None:
+    shaper = find_shape_reward(env)
+    gamma = getattr(agent, "gamma", None)
+    if shaper is None or gamma is None or float(gamma) == shaper.gamma:
+        return
+    warnings.warn(
+        f"the env is shaped with gamma={shaper.gamma!r} but the agent discounts with gamma={float(gamma)!r}: the "
+        "shaping keeps the optimal policy only for the learner's own discount (Σ γᵗ F_t telescopes for that γ "
+        "alone); give ShapeReward / shape_env the agent's gamma",
+        UserWarning,
+        stacklevel=3,
+    )
 
 
 def train(
@@ -204,9 +220,14 @@ def train(
 
     Returns:
         A :class:`TrainResult`.
+
+    Warns:
+        UserWarning: once per call, when ``env`` is shaped by a :class:`~planshape.wrappers.ShapeReward`
+            (anywhere in its wrapper chain) whose ``gamma`` is not the agent's.
     """
     if episodes < 1:
         raise ConfigurationError(f"episodes must be >= 1, got {episodes}")
+    _warn_discount_mismatch(env, agent)
     eps = resolve_schedule(epsilon_schedule, episodes)
     env_ret = np.zeros(episodes, dtype=np.float64)
     shaped_ret = np.zeros(episodes, dtype=np.float64)
@@ -222,7 +243,8 @@ def train(
             obs, reward, terminated, truncated, info = env.step(action)
             reward = float(reward)
             g_shaped += reward
-            g_env += float(info.get("env_reward", reward))
+            # ShapeReward keeps its facts in info["planshape"]; flat keys are the older layout.
+            g_env += float(info.get("planshape", info).get("env_reward", reward))
             n += 1
             action = agent.update(reward, _state_index(obs), bool(terminated), bool(truncated))
             if terminated or truncated:

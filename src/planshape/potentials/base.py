@@ -4,7 +4,9 @@ A potential is called with the abstract state z (a frozenset of canonical atoms)
 time the agent enters a state, in order, so that potentials with memory (Fig. 1 of the
 paper) can keep it. ``begin_episode(observation, info)`` hands the episode's first low-level
 observation to potentials that depend on the episode (one plan per problem); ``reset()`` marks
-the start of an episode; ``reset_memory()`` forgets what is kept across episodes.
+the start of an episode; ``reset_memory()`` forgets what is kept across episodes;
+``start_state()`` is the abstract state the episode should start in (a plan's z0), which
+:class:`~planshape.wrappers.ShapeReward` compares with the state it observes at reset.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from typing import Any
 from planshape.atoms import restrict
 from planshape.errors import ConfigurationError
 
+_VIEW_CACHE_SIZE = 100_000
+
 
 class Potential(ABC):
     """Base class of potentials.
@@ -25,12 +29,25 @@ class Potential(ABC):
         predicates: the predicates the potential reads (``None``: all it is given).
         is_static: ``True`` when Φ(z) depends on z alone (no memory); the guarantees of
             Ng, Harada & Russell (1999) hold for static potentials.
+        follows_plan: ``True`` when Φ is read off a plan's abstract trajectory. Observed
+            states must then equal plan states atom for atom, so an atom the task does not
+            know silently leaves the plan (Φ ≡ 0); :class:`~planshape.wrappers.ShapeReward`
+            therefore asks for the task to check atoms against.
         name: a short label.
     """
 
     predicates: frozenset[str] | None = None
     is_static: bool = True
+    follows_plan: bool = False
     name: str = "potential"
+
+    def start_state(self) -> frozenset[str] | None:
+        """The abstract state an episode should start in (a plan's z0), on this potential's predicates.
+
+        ``None`` (the default) when the potential expects no particular start. Potentials that
+        follow the episode answer for the episode chosen by the last :meth:`begin_episode`.
+        """
+        return None
 
     def begin_episode(self, observation: Any, info: Mapping[str, Any]) -> None:  # noqa: B027
         """See the episode's first observation and info, before ``reset()`` and Φ(z0).
@@ -50,11 +67,34 @@ class Potential(ABC):
         """Φ of the abstract state ``z`` the agent has just entered."""
 
     def view(self, z: frozenset[str]) -> frozenset[str]:
-        """``z`` restricted to the predicates this potential reads."""
-        return restrict(z, self.predicates)
+        """``z`` restricted to the predicates this potential reads.
+
+        Views are remembered per state (the abstraction reports the same few states again and
+        again); the memory follows ``predicates`` when it is replaced.
+        """
+        preds = self.predicates
+        if preds is None:
+            return z if type(z) is frozenset else frozenset(z)
+        if type(z) is not frozenset:
+            return restrict(z, preds)
+        cache = self.__dict__.get("_view_cache")
+        if cache is None or cache[0] is not preds:
+            cache = self._view_cache = (preds, {})
+        memo = cache[1]
+        v = memo.get(z)
+        if v is None:
+            v = restrict(z, preds)
+            if len(memo) >= _VIEW_CACHE_SIZE:  # a bound on memory for abstractions that never repeat
+                memo.clear()
+            memo[z] = v
+        return v
 
     def info(self) -> dict:
-        """Extra per-step facts for the wrapper's ``info`` (e.g. the plan step)."""
+        """Extra per-step facts for the wrapper's ``info`` (e.g. the plan step).
+
+        :class:`~planshape.wrappers.ShapeReward` copies the dict into ``info["planshape"]``, so a
+        potential may return the same dict every time.
+        """
         return {}
 
     def __add__(self, other: Potential) -> WeightedSum:
@@ -92,6 +132,15 @@ class WeightedSum(Potential):
         preds = [p.predicates for _, p in self.terms]
         self.predicates = None if any(x is None for x in preds) else frozenset().union(*preds)
         self.is_static = all(p.is_static for _, p in self.terms)
+        self.follows_plan = any(p.follows_plan for _, p in self.terms)
+
+    def start_state(self) -> frozenset[str] | None:
+        """The first start state a term expects (``None`` when none does)."""
+        for _, p in self.terms:
+            z = p.start_state()
+            if z is not None:
+                return z
+        return None
 
     def __add__(self, other: Potential) -> WeightedSum:
         if not isinstance(other, Potential):

@@ -8,6 +8,11 @@ from planshape.atoms import AtomLike, canonical_set, restrict
 from planshape.errors import ConfigurationError
 from planshape.potentials.base import Potential
 
+_LOOKUP_SIZE = 100_000
+
+#: ``info["planshape"]["plan_step"]`` of a state that is not on the plan.
+OFF_PLAN = -1
+
 
 class PlanPotential(Potential):
     """Plan-based potential, exactly the pseudo-code of Fig. 1 (Grześ & Kudenko).
@@ -39,6 +44,7 @@ class PlanPotential(Potential):
     """
 
     is_static = False
+    follows_plan = True
     name = "plan"
 
     def __init__(
@@ -72,11 +78,18 @@ class PlanPotential(Potential):
         self.last = 0.0
         self.max: dict[frozenset[str], float] = {}
         self._current_step: int | None = None
+        # Each observed state's view and plan step, found once (the same few states recur).
+        self._lookup: dict[frozenset[str], tuple[frozenset[str], int | None]] = {}
+        self._forget_lookup()
 
     @property
     def max_step(self) -> int:
         """The index of the last plan state (the plan's length)."""
         return len(self.trajectory) - 1
+
+    def start_state(self) -> frozenset[str]:
+        """z0, the trajectory's first state (on the potential's predicates)."""
+        return self.trajectory[0]
 
     def step_of(self, z: Iterable[AtomLike]) -> int | None:
         """The plan step of an abstract state, or ``None`` for a non-plan state (no side effects)."""
@@ -94,8 +107,12 @@ class PlanPotential(Potential):
 
     def __call__(self, z: frozenset[str]) -> float:
         """Fig. 1: the potential of the abstract state just entered, updating ``last`` and ``Max``."""
-        z = self.view(z)
-        step = self._step.get(z)
+        if self._lookup_of is not self._step:
+            self._forget_lookup()  # the plan was replaced: what was found is stale
+        try:
+            z, step = self._lookup[z]
+        except (KeyError, TypeError):  # a new state (or a set, not a frozenset): look it up the slow way
+            z, step = self._remember(z)
         self._current_step = step
         if step is not None:
             self.last = self.step_values[step]
@@ -109,13 +126,32 @@ class PlanPotential(Potential):
         self.last = best
         return self.scale * best
 
+    def _forget_lookup(self) -> None:
+        self._lookup = {}
+        self._lookup_of = self._step
+
+    def _remember(self, z: frozenset[str]) -> tuple[frozenset[str], int | None]:
+        v = self.view(z)
+        entry = (v, self._step.get(v))
+        if type(z) is frozenset:
+            if len(self._lookup) >= _LOOKUP_SIZE:  # a bound on memory for abstractions that never repeat
+                self._lookup.clear()
+            self._lookup[z] = entry
+        return entry
+
     def value_of_step(self, step: int) -> float:
         """Φ of the plan state at ``step`` (scale included)."""
         return self.scale * self.step_values[step]
 
     def info(self) -> dict:
-        """The plan step of the state last evaluated (``None`` off the plan)."""
-        return {"plan_step": self._current_step}
+        """The plan step of the state last evaluated (:data:`OFF_PLAN`, -1, off the plan).
+
+        An int in every step, never ``None``: gymnasium's vector envs merge the envs' infos
+        into one array per key typed by the first env's value, and a ``None`` next to an int
+        fails there.
+        """
+        step = self._current_step
+        return {"plan_step": OFF_PLAN if step is None else step}
 
     def __repr__(self) -> str:
         kind = "strict, " if self.strict else ""

@@ -77,8 +77,9 @@ def assert_engine_equals_generic(env, potential, kind, episodes, *, task=None, z
     max_steps = env.spec.max_episode_steps if env.spec is not None else env._max_episode_steps
     if potential is not None:
         potential.reset_memory()
+        # Without a task (the cost-aware and hand-written plans), the atoms go unchecked on purpose.
         env = ShapeReward(env, potential, GAMMA, abstraction=flag_maze_abstraction, task=task,
-                          zero_terminal=zero_terminal)
+                          zero_terminal=zero_terminal, check_atoms=task is not None)
     rng = np.random.default_rng(seed)
     agent = _agent(kind, base.observation_space.n, base.action_space.n, rng)
     ref = train(env, agent, episodes, seed=0)
