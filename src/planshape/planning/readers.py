@@ -10,12 +10,18 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 import re
+import shutil
+import tempfile
 import warnings
+import weakref
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from planshape.atoms import make_atom
+from planshape.atoms import AtomLike, canonical_set, make_atom, parse_atom
 from planshape.errors import ConfigurationError, PDDLError, UnsupportedPDDLError
 from planshape.planning.names import check_files
 from planshape.planning.task import ActionSchema, AtomTemplate, CostSpec, LiftedTask, Task, ground
@@ -25,13 +31,29 @@ _POSITION = re.compile(r"line:?\s*(\d+),?\s*col(?:umn)?:?\s*(\d+)", re.IGNORECAS
 _TARSKI_POSITION = re.compile(r"line (\d+):(\d+)")
 
 
-def load_task(domain: str | Path, problem: str | Path, *, reader: str = "up") -> Task:
+def load_task(
+    domain: str | Path | Task,
+    problem: str | Path | ProblemSpec | Mapping[str, Any] | None = None,
+    *,
+    reader: str = "up",
+) -> Task:
     """Read a PDDL domain and problem into a ground :class:`~planshape.planning.task.Task`.
 
+    Each of ``domain`` and ``problem`` is a file or the PDDL text itself: a string is taken as
+    text when it opens with ``(`` (after blank lines and ``;`` comments) or contains
+    ``(define``, and as a path otherwise. Errors in text name the pseudo files
+    ``<domain text>`` and ``<problem text>`` with line and column. ``problem`` may also be a
+    :class:`ProblemSpec` (objects, initial atoms and goal), written out as PDDL for the domain.
+
+    Text and specs are written to a private temporary folder (never the current folder) that
+    the planner backends read; it is removed when the returned task is garbage-collected.
+
     Args:
-        domain: path of the domain file (a relative path that does not exist here is also
-            looked up among the files shipped with planshape, e.g. ``pddl/flags/domain.pddl``).
-        problem: path of the problem file (looked up the same way).
+        domain: the domain file or text (a relative path that does not exist here is also
+            looked up among the files shipped with planshape, e.g. ``pddl/flags/domain.pddl``);
+            or a :class:`Task`, returned as it is (then ``problem`` must be ``None``).
+        problem: the problem file or text (looked up the same way), or a :class:`ProblemSpec`
+            (or a dict with its fields).
         reader: ``"up"`` (unified-planning, the default) or ``"tarski"``. Both give the
             same ground task on the STRIPS fragment planshape supports.
 
@@ -40,12 +62,60 @@ def load_task(domain: str | Path, problem: str | Path, *, reader: str = "up") ->
             the chosen reader rejects (the message names the reader and says whether the
             other one may accept it).
         UnsupportedPDDLError: a feature outside STRIPS with typing, equality, and action costs.
+        ConfigurationError: an argument of another kind (a Plan, a number, ...), or a Task
+            given together with a problem.
     """
     if reader not in READERS:
         raise ConfigurationError(f"reader must be one of {READERS}, got {reader!r}")
-    from planshape.resources import resolve
+    if isinstance(domain, Task):
+        if problem is not None:
+            raise ConfigurationError(
+                f"domain is already a loaded Task ({domain!r}); pass no problem with it, got {_preview(problem)}"
+            )
+        return domain
+    if problem is None:
+        raise ConfigurationError("load_task needs a problem (a file, PDDL text or a ProblemSpec) besides the domain")
+    if isinstance(problem, Mapping):
+        problem = ProblemSpec.from_dict(problem)
+    staged = _Staging()
+    try:
+        domain_path = staged.source(domain, "domain")
+        if isinstance(problem, ProblemSpec):
+            problem = problem.to_pddl(_domain_name_at(domain_path, staged))
+        problem_path = staged.source(problem, "problem")
+        # No local holds the task: pyparsing's packrat cache keeps tracebacks whose frames link
+        # back to this one, and a task held here would then never be collected (nor its files removed).
+        return staged.attach(_load_paths(domain_path, problem_path, reader))
+    except PDDLError as exc:
+        staged.cleanup()
+        raise staged.relabel(exc) from None
+    except BaseException:
+        staged.cleanup()
+        raise
 
-    domain, problem = str(resolve(domain)), str(resolve(problem))
+
+def domain_name(domain: str | Path) -> str:
+    """The name a PDDL domain (a file or its text) declares, lower case.
+
+    Raises:
+        PDDLError: a malformed domain (with its position).
+    """
+    staged = _Staging()
+    try:
+        return _domain_name_at(staged.source(domain, "domain"), staged)
+    except PDDLError as exc:
+        raise staged.relabel(exc) from None
+    finally:
+        staged.cleanup()
+
+
+def _domain_name_at(path: str, staged: _Staging) -> str:
+    from planshape.planning.names import check_domain
+
+    return check_domain(path).name
+
+
+def _load_paths(domain: str, problem: str, reader: str) -> Task:
     for path in (domain, problem):
         if not Path(path).is_file():
             raise PDDLError("file not found" + ("" if Path(path).suffix else " (PDDL files end in .pddl)"), path=path)
@@ -61,6 +131,177 @@ def load_task(domain: str | Path, problem: str | Path, *, reader: str = "up") ->
         raise
     except PDDLError as exc:
         raise _with_other_reader(exc, reader, domain, problem) from None
+
+
+# ----------------------------------------------------------------------------- text and problem specs
+
+#: The pseudo file names errors in PDDL text are reported under.
+TEXT_LABELS = {"domain": "<domain text>", "problem": "<problem text>"}
+# A path is one line of modest length; longer strings or strings with a newline are never paths.
+_MAX_PATH_CHARS = 1024
+_LEADING_COMMENTS = re.compile(r"\A(?:\s|;[^\n]*(?:\n|\Z))*")
+
+
+def is_pddl_text(value: object) -> bool:
+    """Whether a string is PDDL text rather than a path.
+
+    Text opens with ``(`` once leading blanks and ``;`` comments are skipped, or contains
+    ``(define`` anywhere (any case). A :class:`~pathlib.Path` is never text.
+    """
+    if not isinstance(value, str):
+        return False
+    body = value[_LEADING_COMMENTS.match(value).end():]
+    return body.startswith("(") or "(define" in value.lower()
+
+
+def _preview(value: object, limit: int = 60) -> str:
+    """A short, one-line rendering of a value for error messages (never a whole file)."""
+    text = " ".join((value if isinstance(value, str) else repr(value)).split())
+    short = text if len(text) <= limit else text[:limit] + "..."
+    return repr(short) if isinstance(value, str) else short
+
+
+class _Staging:
+    """Turns PDDL text into files in a private temporary folder, and file names back into labels."""
+
+    def __init__(self) -> None:
+        self.folder: str | None = None
+        self.labels: dict[str, str] = {}
+
+    def source(self, value: object, role: str) -> str:
+        """The path to read for ``value`` (a path, or text written to the temporary folder)."""
+        from planshape.resources import resolve
+
+        if isinstance(value, Path):
+            return str(resolve(value))
+        if not isinstance(value, str):
+            extra = "; a Plan goes to shape_env(plan=...)" if type(value).__name__ == "Plan" else ""
+            raise ConfigurationError(
+                f"{role} must be a PDDL file path or PDDL text, got {type(value).__name__} {_preview(value)}{extra}"
+            )
+        if is_pddl_text(value):
+            if self.folder is None:
+                self.folder = tempfile.mkdtemp(prefix="planshape-pddl-")
+            path = os.path.join(self.folder, f"{role}.pddl")
+            with open(path, "w", encoding="utf-8") as fh:
+                fh.write(value)
+            self.labels[path] = TEXT_LABELS[role]
+            return path
+        if "\n" in value or len(value) > _MAX_PATH_CHARS:
+            raise PDDLError(
+                f"{role} is neither a file path nor PDDL text (text opens with '(' or contains '(define'); "
+                f"got {len(value)} characters starting {_preview(value)}",
+                path=TEXT_LABELS[role],
+            )
+        return str(resolve(value))
+
+    def relabel(self, exc: PDDLError) -> PDDLError:
+        """The same error, naming ``<domain text>``/``<problem text>`` instead of the temporary files."""
+        if not self.labels:
+            return exc
+        reason = exc.reason
+        for path, label in self.labels.items():
+            reason = reason.replace(path, label)
+        path = self.labels.get(str(exc.path), exc.path) if exc.path is not None else None
+        return type(exc)(reason, path=path, line=exc.line, column=exc.column)
+
+    def attach(self, task: Task) -> Task:
+        """Keep the temporary files as long as ``task`` lives (planner backends read them); return it."""
+        if self.folder is not None:
+            weakref.finalize(task, shutil.rmtree, self.folder, ignore_errors=True)
+        return task
+
+    def cleanup(self) -> None:
+        if self.folder is not None:
+            shutil.rmtree(self.folder, ignore_errors=True)
+            self.folder = None
+
+
+@dataclass(frozen=True, init=False)
+class ProblemSpec:
+    """A PDDL problem given by its parts, for problems made in code (e.g. one per episode).
+
+    Fields are normalised on construction: names lower case, atoms canonical (any spelling
+    :mod:`planshape.atoms` accepts: ``"taxi-at(c00)"``, ``"(taxi-at c00)"``, ``("taxi-at", "c00")``),
+    objects sorted. Two specs with the same objects, init and goal are equal and hash alike
+    (the name is left out), so they can key a cache of plans.
+
+    Args:
+        objects: ``{name: type}``, or names (of type ``object``). Constants of the domain
+            need not be repeated.
+        init: the true atoms of the initial state, static ones included.
+        goal: the goal atoms (a conjunction).
+        name: the problem's name in the PDDL text.
+    """
+
+    objects: tuple[tuple[str, str], ...]
+    init: frozenset[str]
+    goal: frozenset[str]
+    # Not "problem": tarski's grammar reserves it.
+    name: str = field(default="spec-problem", compare=False)
+
+    def __init__(
+        self,
+        objects: Mapping[str, str] | Iterable[str],
+        init: Iterable[AtomLike],
+        goal: Iterable[AtomLike],
+        name: str = "spec-problem",
+    ) -> None:
+        if isinstance(objects, Mapping):
+            pairs = [(str(k).lower(), str(v).lower()) for k, v in objects.items()]
+        elif isinstance(objects, str) or not isinstance(objects, Iterable):
+            raise ConfigurationError(f"objects must be a {{name: type}} dict or a list of names, got {objects!r}")
+        else:
+            pairs = [(str(o).lower(), "object") for o in objects]
+        if isinstance(init, str) or isinstance(goal, str):
+            raise ConfigurationError(
+                f"init and goal must be collections of atoms, got init={_preview(init)}, goal={_preview(goal)}"
+            )
+        goal_set = canonical_set(goal)
+        if not goal_set:
+            raise ConfigurationError("a problem needs at least one goal atom, got an empty goal")
+        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z][A-Za-z0-9_-]*", name):
+            raise ConfigurationError(f"name must be a PDDL name (a letter, then letters, digits, - or _), got {name!r}")
+        object.__setattr__(self, "objects", tuple(sorted(set(pairs))))
+        object.__setattr__(self, "init", canonical_set(init))
+        object.__setattr__(self, "goal", goal_set)
+        object.__setattr__(self, "name", name.lower())
+
+    _FIELDS = ("objects", "init", "goal", "name")
+
+    @classmethod
+    def from_dict(cls, spec: Mapping[str, Any]) -> ProblemSpec:
+        """A spec from ``{"objects": ..., "init": ..., "goal": ..., "name": ...}`` (``name`` optional).
+
+        Raises:
+            ConfigurationError: a missing or unknown key.
+        """
+        unknown = sorted(set(spec) - set(cls._FIELDS))
+        missing = [k for k in ("objects", "init", "goal") if k not in spec]
+        if unknown or missing:
+            raise ConfigurationError(
+                f"a problem dict takes the keys objects, init, goal and optionally name; got keys {sorted(spec)}"
+                + (f" (unknown: {unknown})" if unknown else "") + (f" (missing: {missing})" if missing else "")
+            )
+        return cls(**spec)
+
+    def to_pddl(self, domain: str) -> str:
+        """The problem as PDDL text for the domain named ``domain``."""
+
+        def lisp(atom: str) -> str:
+            pred, args = parse_atom(atom)
+            return "(" + " ".join((pred, *args)) + ")"
+
+        by_type: dict[str, list[str]] = {}
+        for obj, typ in self.objects:
+            by_type.setdefault(typ, []).append(obj)
+        objects = " ".join(" ".join(names) + f" - {typ}" for typ, names in sorted(by_type.items()))
+        init = "\n    ".join(lisp(a) for a in sorted(self.init))
+        goal = " ".join(lisp(a) for a in sorted(self.goal))
+        return (
+            f"(define (problem {self.name})\n  (:domain {domain})\n  (:objects {objects})\n"
+            f"  (:init\n    {init})\n  (:goal (and {goal})))\n"
+        )
 
 
 def _with_other_reader(exc: PDDLError, reader: str, domain: str, problem: str) -> PDDLError:

@@ -1,0 +1,339 @@
+"""Shaping prepared once: read, plan and build the potential in one place, wrap many envs.
+
+:func:`prepare_shaping` does everything that reads PDDL or runs a planner and returns a
+:class:`PreparedShaping`, a picklable object whose :meth:`~PreparedShaping.wrap` only wraps:
+each env gets its own fresh copy of the potential (potentials have memory, e.g. Fig. 1's
+``Max`` table, so two envs must never share one). Make it in the parent process and hand it
+to vector-env workers (gymnasium's ``AsyncVectorEnv``, stable-baselines3's ``SubprocVecEnv``,
+by fork or spawn): no worker parses or plans. :func:`~planshape.wrappers.shape_env` is
+``prepare_shaping(...).wrap(env)``.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+from planshape.abstraction import Abstraction, AbstractionFn, as_abstraction
+from planshape.errors import ConfigurationError
+from planshape.planning.backends import solve
+from planshape.planning.plan import Plan, make_plan
+from planshape.planning.readers import ProblemSpec, load_task
+from planshape.planning.task import Task
+from planshape.potentials.base import Potential, WeightedSum
+from planshape.potentials.episode import DEFAULT_CACHE_SIZE, EpisodePotential, ProblemLike
+from planshape.potentials.registry import build_potential, get_potential_spec
+from planshape.potentials.registry import potential_options as options_of
+from planshape.wrappers.shape_reward import ShapeReward
+
+#: What ``problem`` may be: a file, PDDL text, a spec, or a function of the episode's start.
+ProblemArg = str | Path | ProblemSpec | Mapping[str, Any] | Callable[[Any, Mapping[str, Any]], ProblemLike] | None
+
+
+class PreparedShaping:
+    """Everything :class:`ShapeReward` needs, made once; :meth:`wrap` gives each env its own potential.
+
+    Picklable when the abstraction's function (and a problem function) are module-level
+    functions, so it can be sent to vector-env workers; :meth:`wrap` neither reads PDDL nor
+    plans (for a potential that follows the episode, problems not planned ahead are planned
+    where they are first met, see :class:`~planshape.potentials.EpisodePotential`).
+
+    Args:
+        potential: the potential every wrapped env gets a fresh copy of.
+        abstraction: maps ``(observation, info)`` to atoms.
+        gamma: the learner's discount, in (0, 1].
+        task: the task atoms are checked against (``None`` for a potential that follows the
+            episode: it checks them against each episode's task itself).
+        plan: the plan the potential was built from (``None`` when there is none).
+        zero_terminal: Φ = 0 at terminal states (see :class:`ShapeReward`).
+        ignore_unknown_atoms: drop atoms the task does not know instead of raising.
+        plans_made: planner runs made while preparing (for inspection).
+
+    Attributes:
+        potential: the potential each env gets a copy of (never stepped itself).
+        abstraction, gamma, task, plan, zero_terminal, ignore_unknown_atoms, plans_made: as given.
+        wrapped: how many envs this object (this copy of it, in a worker) has wrapped.
+    """
+
+    def __init__(
+        self,
+        potential: Potential,
+        *,
+        abstraction: Abstraction | AbstractionFn,
+        gamma: float,
+        task: Task | None = None,
+        plan: Plan | None = None,
+        zero_terminal: bool = True,
+        ignore_unknown_atoms: bool = False,
+        plans_made: int = 0,
+    ) -> None:
+        if not isinstance(potential, Potential):
+            raise ConfigurationError(f"potential must be a planshape Potential, got {potential!r}")
+        _check_gamma(gamma)
+        self.potential = potential
+        self.abstraction = as_abstraction(abstraction)
+        self.gamma = float(gamma)
+        self.task = task
+        self.plan = plan
+        self.zero_terminal = bool(zero_terminal)
+        self.ignore_unknown_atoms = bool(ignore_unknown_atoms)
+        self.plans_made = int(plans_made)
+        self.wrapped = 0
+
+    @property
+    def follows_episode(self) -> bool:
+        """Whether the potential chooses its problem per episode (an :class:`EpisodePotential`)."""
+        return isinstance(self.potential, EpisodePotential)
+
+    def new_potential(self) -> Potential:
+        """A fresh copy of the potential, with its own memory (plans and tasks are shared).
+
+        A potential that follows the episode starts its episode counters (hits, misses,
+        plans made) at 0, so they count that env's episodes only.
+        """
+        pot = copy.deepcopy(self.potential)
+        if isinstance(pot, EpisodePotential):
+            pot.hits = pot.misses = pot.plans_made = 0
+        return pot
+
+    def wrap(self, env: gym.Env) -> ShapeReward:
+        """Shape ``env`` with its own copy of the potential; nothing is read or planned.
+
+        Raises:
+            ConfigurationError: ``env`` is not a gymnasium env.
+        """
+        return self._wrap(env, self.new_potential())
+
+    def _wrap(self, env: gym.Env, potential: Potential) -> ShapeReward:
+        # shape_env hands its one-shot object's own potential here (so a Potential object
+        # given to shape_env is env.potential); every other caller goes through wrap().
+        if not isinstance(env, gym.Env):
+            raise ConfigurationError(f"env must be a gymnasium.Env, got {type(env).__name__}")
+        self.wrapped += 1
+        episode = self.follows_episode
+        return ShapeReward(
+            env,
+            potential,
+            self.gamma,
+            abstraction=self.abstraction,
+            task=None if episode else self.task,
+            plan=None if episode else self.plan,
+            zero_terminal=self.zero_terminal,
+            ignore_unknown_atoms=self.ignore_unknown_atoms,
+            # The episode potential checks the atoms against each episode's own task.
+            check_atoms=not episode,
+        )
+
+    __call__ = wrap  # so it can be passed where a wrapper is expected, e.g. gym.make_vec(wrappers=[prepared])
+
+    def __repr__(self) -> str:
+        return f"PreparedShaping({self.potential!r}, gamma={self.gamma:g}, plans_made={self.plans_made})"
+
+
+def _check_gamma(gamma: Any) -> None:
+    if isinstance(gamma, bool) or not isinstance(gamma, int | float) or not 0.0 < gamma <= 1.0:
+        raise ConfigurationError(f"gamma must be the learner's discount, a number in (0, 1], got {gamma!r}")
+
+
+def prepare_shaping(
+    domain: str | Path | Task,
+    problem: ProblemArg = None,
+    *,
+    abstraction: Abstraction | AbstractionFn,
+    gamma: float,
+    potential: str | Potential | dict | list = "plan",
+    planner: str = "fast-downward-opt",
+    plan: Plan | None = None,
+    plan_file: str | Path | None = None,
+    scale: float | str = 1.0,
+    max_return: float | None = None,
+    timeout: float | None = 60.0,
+    reader: str = "up",
+    zero_terminal: bool = True,
+    ignore_unknown_atoms: bool = False,
+    cache_size: int = DEFAULT_CACHE_SIZE,
+    precompute: Iterable[ProblemLike] | None = None,
+    **potential_options: Any,
+) -> PreparedShaping:
+    """Read the knowledge, plan, build the potential: the part of shaping done once.
+
+    The knowledge comes in one of these forms:
+
+    * ``domain`` and ``problem``, each a file or PDDL text (see :func:`planshape.load_task`),
+      ``problem`` also a :class:`~planshape.planning.readers.ProblemSpec`;
+    * ``domain`` a loaded :class:`~planshape.planning.task.Task` and no ``problem``;
+    * ``domain`` a file or text and ``problem`` a *function* ``problem(observation, info)``
+      of the episode's first observation, returning that episode's problem (a file, text,
+      ``ProblemSpec`` or dict): the potential is then an
+      :class:`~planshape.potentials.EpisodePotential`, which plans each distinct problem once.
+
+    A plan can be given instead of planning: ``plan=`` a :class:`~planshape.planning.plan.Plan`
+    (replayed on the task here, so a plan of another task is an error) or ``plan_file=``.
+
+    Args:
+        domain: the domain (file or text), or a Task.
+        problem: the problem (file, text, spec), a problem function, or ``None`` with a Task.
+        abstraction: maps ``(observation, info)`` to the true atoms of the abstract state.
+        gamma: the learner's discount (required: shaping keeps optimal policies only for it).
+        potential: a registered name, a Potential object (fixed problems only), or a weighted
+            combination (``{"plan": 1.0, "goal-count": 0.5}``).
+        planner: the planner backend for plan potentials.
+        plan: a plan of the task, used instead of planning.
+        plan_file: an IPC plan file, used instead of planning.
+        scale: ω, a number or ``"auto"`` (needs ``max_return``).
+        max_return: the task's maximum return, for ``scale="auto"``.
+        timeout: planner time-out in seconds.
+        reader: the PDDL reader, ``"up"`` or ``"tarski"``.
+        zero_terminal: Φ = 0 at terminal states (see :class:`ShapeReward`).
+        ignore_unknown_atoms: drop atoms the task does not know instead of raising.
+        cache_size: with a problem function, how many distinct problems to keep.
+        precompute: with a problem function, problems to plan now (in this process).
+        **potential_options: passed to the potential (see :func:`planshape.shape_env`).
+
+    Returns:
+        The :class:`PreparedShaping`; ``.wrap(env)`` shapes an env.
+
+    Raises:
+        ConfigurationError: a bad or contradictory argument (shown with its value).
+        PDDLError: bad PDDL (with file, line and column; ``<problem text>`` for text).
+        PlanningError: the planner failed (see :func:`planshape.solve`).
+    """
+    _check_gamma(gamma)
+    abstraction = as_abstraction(abstraction)
+    if plan is not None and plan_file is not None:
+        raise ConfigurationError("pass plan= or plan_file=, not both")
+    if plan is not None and not isinstance(plan, Plan):
+        raise ConfigurationError(f"plan must be a planshape Plan (from planshape.solve), got {plan!r:.80}")
+    if problem is not None and callable(problem) and not isinstance(problem, Mapping):
+        return _prepare_episode(domain, problem, abstraction=abstraction, gamma=gamma, potential=potential,
+                                planner=planner, plan=plan, plan_file=plan_file, scale=scale, max_return=max_return,
+                                timeout=timeout, reader=reader, zero_terminal=zero_terminal,
+                                ignore_unknown_atoms=ignore_unknown_atoms, cache_size=cache_size,
+                                precompute=precompute, options=potential_options)
+    if precompute is not None:
+        raise ConfigurationError("precompute= is for a problem function (problems that follow the episode); "
+                                 f"problem here is {type(problem).__name__}")
+    task = load_task(domain, problem, reader=reader)
+    predicates = abstraction.predicates if abstraction.predicates is not None else task.fluent_predicates
+    plans: list[Plan] = []
+    made = 0
+
+    def get_plan() -> Plan:
+        nonlocal made
+        if not plans:
+            if plan is not None:
+                # Replayed here: a plan made for another task fails now, with the step that breaks.
+                plans.append(make_plan(task, plan.actions, backend=plan.backend, status=plan.status,
+                                       wall_time=plan.wall_time))
+            elif plan_file is not None:
+                plans.append(solve(task, "file", plan_file=plan_file))
+            else:
+                plans.append(solve(task, planner, timeout=timeout))
+                made += 1
+        return plans[0]
+
+    names = _names_in(potential)
+    _check_combination(names, potential_options)
+
+    def build(name: str) -> Potential:
+        spec = get_potential_spec(name)
+        the_plan = get_plan() if spec.needs_plan else None
+        options = potential_options
+        if len(names) > 1:
+            options = {k: v for k, v in options.items() if k in spec.options}
+        return build_potential(name, task, the_plan, scale=scale, max_return=max_return, predicates=predicates,
+                               **options)
+
+    pot = potential_from_spec(potential, build)
+    if plan is not None or plan_file is not None:
+        get_plan()  # a given plan is checked against the task (and kept for inspection) even when Φ needs none
+    return PreparedShaping(pot, abstraction=abstraction, gamma=gamma, task=task, plan=plans[0] if plans else None,
+                           zero_terminal=zero_terminal, ignore_unknown_atoms=ignore_unknown_atoms, plans_made=made)
+
+
+def _prepare_episode(
+    domain: Any, problem_fn: Callable, *, abstraction: Abstraction, gamma: float, potential: Any, planner: str,
+    plan: Any, plan_file: Any, scale: Any, max_return: Any, timeout: Any, reader: str, zero_terminal: bool,
+    ignore_unknown_atoms: bool, cache_size: int, precompute: Iterable[ProblemLike] | None, options: dict,
+) -> PreparedShaping:
+    if isinstance(domain, Task):
+        raise ConfigurationError(
+            f"with a problem function, domain must be the PDDL domain (a file or its text) that each episode's "
+            f"problem is read with, not a loaded Task ({domain!r})"
+        )
+    if plan is not None or plan_file is not None:
+        raise ConfigurationError("plan=/plan_file= give one plan; with a problem function each episode is planned "
+                                 "(drop plan=/plan_file=, or pass a fixed problem)")
+    if isinstance(potential, Potential):
+        raise ConfigurationError(
+            f"with a problem function the potential is built per problem, so it must be a name or "
+            f"{{name: weight}}, not a Potential object ({potential!r})"
+        )
+    if isinstance(potential, list | tuple):
+        potential = {name: w for w, name in potential} if all(
+            isinstance(p, tuple | list) and len(p) == 2 for p in potential) else potential
+    pot = EpisodePotential(problem_fn, domain, potential=potential, planner=planner, timeout=timeout, reader=reader,
+                           scale=scale, max_return=max_return, predicates=abstraction.predicates,
+                           cache_size=cache_size, ignore_unknown_atoms=ignore_unknown_atoms, **options)
+    if precompute is not None:
+        pot.precompute(precompute)
+    return PreparedShaping(pot, abstraction=abstraction, gamma=gamma, zero_terminal=zero_terminal,
+                           ignore_unknown_atoms=ignore_unknown_atoms, plans_made=pot.plans_made)
+
+
+def _check_combination(names: set[str], options: Mapping[str, Any]) -> None:
+    if len(names) > 1:
+        # One set of options for a combination: each potential gets those it takes, and an option
+        # none of them takes is an error (a misspelt option must never be dropped silently).
+        taken = set().union(*(options_of(n) for n in names))
+        unused = sorted(set(options) - taken)
+        if unused:
+            raise ConfigurationError(
+                f"no potential of the combination ({', '.join(sorted(names))}) takes option(s) "
+                f"{', '.join(map(repr, unused))}; their options are: {', '.join(sorted(taken)) or 'none'}"
+            )
+
+
+def _names_in(spec: Any) -> set[str]:
+    """The registered names a potential spec refers to (a name, or names inside a combination)."""
+    if isinstance(spec, str):
+        return {spec}
+    if isinstance(spec, dict):
+        return {k for k in spec if isinstance(k, str)}
+    if isinstance(spec, list | tuple):
+        return {p[1] for p in spec if isinstance(p, tuple | list) and len(p) == 2 and isinstance(p[1], str)}
+    return set()
+
+
+def potential_from_spec(spec: Any, build: Callable[[str], Potential]) -> Potential:
+    """A potential from a name, a Potential, or a weighted combination of those.
+
+    Weighted combinations are ``{name_or_potential: weight, ...}`` or
+    ``[(weight, name_or_potential), ...]``; ``build(name)`` turns names into potentials.
+    """
+    if isinstance(spec, Potential):
+        return spec
+    if isinstance(spec, str):
+        return build(spec)
+    if isinstance(spec, dict):
+        pairs: Iterable = [(w, k) for k, w in spec.items()]
+    elif isinstance(spec, list | tuple):
+        pairs = spec
+    else:
+        raise ConfigurationError(
+            f"potential must be a name, a Potential, or a weighted combination, got {spec!r}"
+        )
+    terms = []
+    for pair in pairs:
+        if not (isinstance(pair, tuple | list) and len(pair) == 2 and isinstance(pair[0], int | float)):
+            raise ConfigurationError(f"a weighted combination takes (weight, potential) pairs, got {pair!r}")
+        w, p = pair
+        terms.append((float(w), p if isinstance(p, Potential) else build(p)))
+    return WeightedSum(terms)
+
+
+__all__ = ["PreparedShaping", "prepare_shaping", "potential_from_spec"]
