@@ -107,3 +107,7 @@ class StateLimitError(PlanshapeError):
 
 class ConfigurationError(PlanshapeError, ValueError):
     """An argument has a value planshape cannot use (the message shows the value received)."""
+
+
+class MissingDependencyError(PlanshapeError, ImportError):
+    """An optional dependency is not installed (the message names the extra to install, e.g. ``planshape[envs]``)."""
