@@ -12,7 +12,8 @@ from planshape import __version__
 from planshape.errors import PlanshapeError
 
 # Each command lives in its own module; imported lazily so `planshape plan` does not load numba.
-_COMMANDS = ["plan_cmd", "planners_cmd", "reproduce_cmd", "bench_cmd", "compare_cmd", "scale_cmd", "generate_cmd"]
+_COMMANDS = ["plan_cmd", "planners_cmd", "reproduce_cmd", "bench_cmd", "compare_cmd", "scale_cmd", "generate_cmd",
+             "study_cmd"]
 
 
 def build_parser() -> argparse.ArgumentParser:
