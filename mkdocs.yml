@@ -15,11 +15,19 @@ validation:
 nav:
   - User guide:
       - Home: index.md
+      - Your own environment in 20 minutes: tutorial.md
       - Shaping a new environment: shaping-a-new-environment.md
       - The flag-collection maze: flag-maze.md
       - Choosing a planner: planners.md
+      - Episode-dependent problems: episode-problems.md
+      - Using planshape with Stable-Baselines3: sb3.md
       - Reproducing the paper: reproduction.md
       - Reproduction report: reproduction/report.md
+  - Studies:
+      - Overview: studies/index.md
+      - MiniGrid DoorKey: studies/doorkey.md
+      - MiniGrid UnlockPickup: studies/unlockpickup.md
+      - Taxi-v4: studies/taxi.md
   - API reference:
       - Overview: api/index.md
       - planshape: api/planshape.md

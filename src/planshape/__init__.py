@@ -33,8 +33,10 @@ from planshape.planning import (
     solve,
     trajectory,
 )
+from planshape.planning.readers import ProblemSpec
 from planshape.potentials import (
     POTENTIALS,
+    EpisodePotential,
     GoalCountPotential,
     MDPPathPotential,
     MDPPotential,
@@ -44,7 +46,15 @@ from planshape.potentials import (
     WeightedSum,
     build_potential,
 )
-from planshape.wrappers import Abstraction, ShapeReward, from_info, shape_env
+from planshape.wrappers import (
+    Abstraction,
+    PreparedShaping,
+    ShapeReward,
+    check_abstraction,
+    from_info,
+    prepare_shaping,
+    shape_env,
+)
 
 
 def _version() -> str:
@@ -65,6 +75,11 @@ __all__ = [
     "ShapeReward",
     "build_potential",
     "shape_env",
+    "check_abstraction",
+    "prepare_shaping",
+    "PreparedShaping",
+    "EpisodePotential",
+    "ProblemSpec",
     "GoalCountPotential",
     "GroundAction",
     "MDPPathPotential",

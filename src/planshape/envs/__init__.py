@@ -7,8 +7,9 @@ Modules: :mod:`~planshape.envs.maze_map` (maps and the maze's facts),
 :mod:`~planshape.envs.flag_maze` (the gymnasium env and its abstraction),
 :mod:`~planshape.envs.pairs` (the paper's world/knowledge pairs),
 :mod:`~planshape.envs.routes` (flag orders and low-level route costs),
-:mod:`~planshape.envs.flag_costs` (cost-aware PDDL and plans from a map) and
-:mod:`~planshape.envs.generate` (random flag problems).
+:mod:`~planshape.envs.flag_costs` (cost-aware PDDL and plans from a map),
+:mod:`~planshape.envs.generate` (random flag problems) and :mod:`~planshape.envs.taxi`
+(gymnasium's Taxi-v4: its abstraction and the problem of each episode).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from planshape.envs.maze_map import (
     parse_map,
 )
 from planshape.envs.pairs import PAIRS, Pair, get_pair
+from planshape.envs.taxi import taxi_abstraction, taxi_domain_path, taxi_problem, taxi_problems
 
 ENTRY_POINT = "planshape.envs.flag_maze:FlagMazeEnv"
 
@@ -78,4 +80,8 @@ __all__ = [
     "parse_map",
     "register_envs",
     "render_ansi",
+    "taxi_abstraction",
+    "taxi_domain_path",
+    "taxi_problem",
+    "taxi_problems",
 ]

@@ -1,6 +1,7 @@
 """Shaping potentials over abstract states; :data:`POTENTIALS` names them."""
 
 from planshape.potentials.base import Potential, WeightedSum
+from planshape.potentials.episode import DEFAULT_CACHE_SIZE, EpisodeEntry, EpisodePotential, PlanStore
 from planshape.potentials.goal_count import GoalCountPotential
 from planshape.potentials.mdp import (
     AbstractSpace,
@@ -14,13 +15,17 @@ from planshape.potentials.plan import PlanPotential
 from planshape.potentials.registry import POTENTIALS, build_potential, get_potential_spec, potential_options
 
 __all__ = [
+    "DEFAULT_CACHE_SIZE",
     "POTENTIALS",
     "AbstractSpace",
+    "EpisodeEntry",
+    "EpisodePotential",
     "GoalCountPotential",
     "MDPPathPotential",
     "MDPPotential",
     "MDPReturnPotential",
     "PlanPotential",
+    "PlanStore",
     "Potential",
     "WeightedSum",
     "build_potential",
