@@ -20,7 +20,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="run a published study (doorkey, unlockpickup, taxi) and write its page and plots",
         description="Run each (condition, seed) of a study as a job, store each run's arrays atomically in "
         "OUT/runs/ with a fingerprint of everything that determines it, then write OUT/NAME.md (a table with "
-        "95%% intervals) and OUT/img/*.png. Restarting with the same --out reuses the runs whose fingerprint "
+        "95 % intervals) and OUT/img/*.png. Restarting with the same --out reuses the runs whose fingerprint "
         "matches and redoes the others.",
     )
     p.add_argument("name", help="the study (see `planshape study --list`)", nargs="?")

@@ -65,8 +65,8 @@ def test_same_seed_same_numbers(tmp_path):
 def test_unknown_study_lists_the_names(capsys):
     assert main(["study", "doorkeys", "--quick"]) == 1
     err = capsys.readouterr().err
-    assert "no study named 'doorkeys'" in err and "doorkey" in err and "unlockpickup" in err
-    with pytest.raises(ConfigurationError, match="the studies are: "):
+    assert "no study named 'doorkeys' (did you mean 'doorkey'?)" in err and "planshape study --list" in err
+    with pytest.raises(ConfigurationError, match="known: doorkey, taxi, unlockpickup"):
         get_study("nope")
     assert {"doorkey", "unlockpickup"} <= set(study_names())
 

@@ -49,7 +49,7 @@ def get_study(name: str) -> Study:
     """
     if name not in STUDIES:
         raise ConfigurationError(
-            f"no study named {name!r} ({closest(name, STUDIES)}); the studies are: {', '.join(sorted(STUDIES))}"
+            f"no study named {name!r} ({closest(name, STUDIES)}); `planshape study --list` describes each"
         )
     return STUDIES[name]
 
