@@ -111,3 +111,7 @@ class ConfigurationError(PlanshapeError, ValueError):
 
 class MissingDependencyError(PlanshapeError, ImportError):
     """An optional dependency is not installed (the message names the extra to install, e.g. ``planshape[envs]``)."""
+
+
+class OutputPathError(PlanshapeError):
+    """An output cannot be written where it was asked: not a regular file or a new path."""
