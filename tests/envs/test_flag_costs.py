@@ -38,7 +38,7 @@ def test_shipped_files_match_the_generator(tmp_path):
     from planshape.envs.flag_costs import write_cost_pddl
 
     for pair, name in (("correct", "problem.pddl"), ("wrong-sequence", "problem-merged-hall.pddl")):
-        dom, prob = write_cost_pddl(pair, tmp_path)
+        dom, prob = write_cost_pddl(pair, tmp_path / pair)
         assert prob.read_text() == pddl_path(f"flags-costs/{name}").read_text()
         assert dom.read_text() == pddl_path("flags-costs/domain.pddl").read_text()
 

@@ -66,3 +66,27 @@ def test_generate_command(tmp_path, capsys):
     assert out.read_text() == generate_flags_problem(5, 2, 1)
     assert main(["generate", "flags", "--areas", "5", "--flags", "2", "--seed", "1"]) == 0
     assert capsys.readouterr().out == generate_flags_problem(5, 2, 1)
+
+
+def test_generate_refuses_to_overwrite_without_force(tmp_path, capsys):
+    out = tmp_path / "gen.pddl"
+    out.write_text("mine")
+    args = ["generate", "flags", "--areas", "5", "--flags", "2", "--seed", "1", "--out", str(out)]
+    assert main(args) == 1
+    assert "exists; pass --force" in capsys.readouterr().err and out.read_text() == "mine"
+    assert main([*args, "--force"]) == 0 and out.read_text() == generate_flags_problem(5, 2, 1)
+
+
+def test_generate_costs_needs_an_out_folder_and_keeps_existing_files(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_:
+        main(["generate", "costs", "correct"])  # no --out: nothing is written into the current folder
+    assert exit_.value.code == 2 and list(tmp_path.iterdir()) == []
+    out = tmp_path / "pddl"
+    assert main(["generate", "costs", "correct", "--out", str(out)]) == 0
+    domain = out / "domain.pddl"
+    domain.write_text("edited")
+    assert main(["generate", "costs", "correct", "--out", str(out)]) == 1
+    assert "pass --force" in capsys.readouterr().err and domain.read_text() == "edited"
+    assert main(["generate", "costs", "correct", "--out", str(out), "--force"]) == 0
+    assert domain.read_text() != "edited"

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from planshape.errors import OutputPathError
 from planshape.fileio import write_text_atomic
 
 
@@ -25,10 +26,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--seed", type=int, default=0, help="random seed (default: %(default)s)")
     f.add_argument("--extra-doors", type=int, help="doors beyond the spanning tree (default: areas // 4)")
     f.add_argument("--out", metavar="FILE", help="write here instead of standard output")
+    f.add_argument("--force", action="store_true", help="replace --out if it exists")
     f.set_defaults(func=run_flags)
     c = kinds.add_parser("costs", help="the cost-aware flag domain and problem of a pair's maze")
     c.add_argument("pair", nargs="?", default="correct", help="pair name (default: %(default)s)")
-    c.add_argument("--out", default=".", help="output folder (default: the current folder)")
+    # Required: planshape never writes into the current folder unless told to.
+    c.add_argument("--out", required=True, metavar="DIR", help="output folder (e.g. --out . for the current one)")
+    c.add_argument("--force", action="store_true", help="replace domain.pddl / problem*.pddl there if they exist")
     c.set_defaults(func=run_costs)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
@@ -40,7 +44,8 @@ def run_flags(args: argparse.Namespace) -> int:
     text = generate_flags_problem(args.areas, args.flags, args.seed, extra_doors=args.extra_doors)
     if args.out:
         out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
+        if (out.exists() or out.is_symlink()) and not args.force:
+            raise OutputPathError(f"{out} exists; pass --force to replace it")
         write_text_atomic(out, text)
         print(f"wrote {out} ({args.areas} areas, {args.flags} flags, seed {args.seed})", file=sys.stderr)
     else:
@@ -52,6 +57,6 @@ def run_costs(args: argparse.Namespace) -> int:
     """Run ``planshape generate costs``."""
     from planshape.envs.flag_costs import write_cost_pddl
 
-    dom, prob = write_cost_pddl(args.pair, args.out)
+    dom, prob = write_cost_pddl(args.pair, args.out, overwrite=args.force)
     print(f"wrote {dom} and {prob}")
     return 0

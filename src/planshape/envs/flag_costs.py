@@ -44,7 +44,8 @@ from planshape.envs.flag_maze import ABSTRACT_PREDICATES, abstract_state
 from planshape.envs.maze_map import MAX_RETURN, FlagMap, load_map
 from planshape.envs.pairs import get_pair
 from planshape.envs.routes import flag_order
-from planshape.fileio import write_text_atomic
+from planshape.errors import OutputPathError
+from planshape.fileio import check_output, write_text_atomic
 from planshape.planning import load_task, solve
 from planshape.planning.plan import Plan
 from planshape.potentials import PlanPotential
@@ -208,15 +209,31 @@ def cost_problem_pddl(fmap: FlagMap, name: str = "flags-costs") -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_cost_pddl(pair_name: str, out_dir: str | Path) -> tuple[Path, Path]:
-    """Write the cost domain and the pair's cost problem to ``out_dir``; returns both paths."""
+def cost_pddl_paths(pair_name: str, out_dir: str | Path) -> tuple[Path, Path]:
+    """The domain and problem files :func:`write_cost_pddl` writes for a pair into ``out_dir``."""
     pair = get_pair(pair_name)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    dom = out / Path(COST_DOMAIN_FILE).name
-    write_text_atomic(dom, DOMAIN_COSTS_PDDL)
     prob_name = Path(COST_PROBLEM_FILES.get(pair_name, f"flags-costs/problem-{pair.map_name}.pddl")).name
-    prob = out / prob_name
+    return out / Path(COST_DOMAIN_FILE).name, out / prob_name
+
+
+def write_cost_pddl(pair_name: str, out_dir: str | Path, *, overwrite: bool = False) -> tuple[Path, Path]:
+    """Write the cost domain and the pair's cost problem to ``out_dir``; returns both paths.
+
+    Raises:
+        OutputPathError: a file to write exists and ``overwrite`` is false, or a target is not
+            a regular file.
+    """
+    pair = get_pair(pair_name)
+    dom, prob = cost_pddl_paths(pair_name, out_dir)
+    if not overwrite:
+        existing = [str(p) for p in (dom, prob) if p.exists() or p.is_symlink()]
+        if existing:
+            raise OutputPathError(f"{' and '.join(existing)} exist(s); pass --force (overwrite=True) to replace")
+    for p in (dom, prob):
+        check_output(p)
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    write_text_atomic(dom, DOMAIN_COSTS_PDDL)
     write_text_atomic(prob, cost_problem_pddl(load_map(pair.map_name), f"flags-costs-{pair.map_name}"))
     return dom, prob
 
