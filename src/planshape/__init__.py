@@ -6,7 +6,9 @@ from planshape.atoms import canonical, canonical_set
 from planshape.errors import (
     AbstractionError,
     ConfigurationError,
+    MemoryLimitError,
     NoPlanFoundError,
+    OutputLockedError,
     OutputPathError,
     PDDLError,
     PlanFileError,
@@ -49,7 +51,9 @@ from planshape.potentials import (
 )
 from planshape.wrappers import (
     Abstraction,
+    EnvRewardError,
     PreparedShaping,
+    ResetNeededError,
     ShapeReward,
     check_abstraction,
     from_info,
@@ -104,7 +108,10 @@ __all__ = [
     "trajectory",
     "AbstractionError",
     "ConfigurationError",
+    "EnvRewardError",
+    "MemoryLimitError",
     "NoPlanFoundError",
+    "OutputLockedError",
     "OutputPathError",
     "PDDLError",
     "PlanFileError",
@@ -113,6 +120,7 @@ __all__ = [
     "PlannerTimeoutError",
     "PlanningError",
     "PlanshapeError",
+    "ResetNeededError",
     "StateLimitError",
     "UnknownActionError",
     "UnknownPlannerError",

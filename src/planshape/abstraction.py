@@ -104,7 +104,7 @@ class Abstraction:
             info: the step's info.
             env: the env the step happened in; needed when ``fn`` takes it, ignored otherwise.
         """
-        return canonical_set(self.raw(observation, info, env))
+        return canonical_set(self.raw(observation, info, env), source=f"abstraction {self.name}")
 
     def __repr__(self) -> str:
         preds = "task fluents" if self.predicates is None else sorted(self.predicates)
@@ -124,6 +124,51 @@ def as_abstraction(obj: Abstraction | AbstractionFn) -> Abstraction:
     )
 
 
+class InfoAtoms:
+    """The function of :func:`from_info`: atoms read from ``info`` keys.
+
+    A module-level class rather than a closure, so that an abstraction made by
+    :func:`from_info` can be pickled (vector-env workers, ``multiprocessing``).
+
+    Args:
+        mapping: predicate (canonical, hyphens) -> the ``info`` key holding its argument(s).
+
+    Attributes:
+        mapping: as given.
+        __name__: ``from_info(pred=key, ...)``, the abstraction's name.
+    """
+
+    def __init__(self, mapping: Mapping[str, str]) -> None:
+        self.mapping = dict(mapping)
+        self.__name__ = "from_info(" + ", ".join(f"{p}={k}" for p, k in self.mapping.items()) + ")"
+
+    def __call__(self, observation: Any, info: Mapping[str, Any]) -> list[tuple]:
+        """The atoms of this step: one per argument found under each predicate's ``info`` key.
+
+        Raises:
+            ConfigurationError: ``info`` lacks one of the keys.
+        """
+        atoms: list[tuple] = []
+        for pred, key in self.mapping.items():
+            if key not in info:
+                raise ConfigurationError(f"abstraction {self.__name__}: info has no key {key!r} (keys: {sorted(info)})")
+            value = info[key]
+            values = [value] if isinstance(value, str) else list(value)
+            for v in values:
+                args = (v,) if isinstance(v, str) else tuple(v)
+                atoms.append((pred, *args))
+        return atoms
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, InfoAtoms) and other.mapping == self.mapping
+
+    def __hash__(self) -> int:
+        return hash(tuple(self.mapping.items()))
+
+    def __repr__(self) -> str:
+        return self.__name__
+
+
 def from_info(**keys: str) -> Abstraction:
     """The common case: atoms read from ``info`` keys.
 
@@ -135,25 +180,73 @@ def from_info(**keys: str) -> Abstraction:
         # -> {"robot-in(roomb)", "taken(flage)", "taken(flagf)"}
 
     A value that is a tuple of strings inside the iterable gives a multi-argument atom.
+    The abstraction can be pickled (its function is an :class:`InfoAtoms`).
+
+    Raises:
+        ConfigurationError: no keyword given.
     """
     if not keys:
         raise ConfigurationError("from_info() needs at least one predicate=info_key pair")
-    mapping = {pred.replace("_", "-").lower(): key for pred, key in keys.items()}
-
-    def fn(observation: Any, info: Mapping[str, Any]) -> list[tuple]:
-        atoms: list[tuple] = []
-        for pred, key in mapping.items():
-            if key not in info:
-                raise ConfigurationError(f"abstraction from_info: info has no key {key!r} (keys: {sorted(info)})")
-            value = info[key]
-            values = [value] if isinstance(value, str) else list(value)
-            for v in values:
-                args = (v,) if isinstance(v, str) else tuple(v)
-                atoms.append((pred, *args))
-        return atoms
-
-    fn.__name__ = "from_info(" + ", ".join(f"{p}={k}" for p, k in mapping.items()) + ")"
-    return Abstraction(fn, predicates=mapping.keys())
+    fn = InfoAtoms({pred.replace("_", "-").lower(): key for pred, key in keys.items()})
+    return Abstraction(fn, predicates=fn.mapping.keys(), name=fn.__name__)
 
 
-__all__ = ["Abstraction", "AbstractionFn", "as_abstraction", "from_info", "parse_atom", "takes_env"]
+def abstraction_spec(obj: Any) -> str | dict | None:
+    """A JSON form of an abstraction, or ``None`` when it has none.
+
+    ``"module:name"`` for an abstraction (or a plain function) bound to a module-level name,
+    ``{"from_info": {predicate: info_key, ...}}`` for one made by :func:`from_info`. Closures,
+    lambdas and objects without a module-level name have no JSON form.
+    """
+    import sys
+
+    fn = obj.fn if isinstance(obj, Abstraction) else obj
+    if isinstance(fn, InfoAtoms):
+        return {"from_info": dict(fn.mapping)}
+    module = sys.modules.get(getattr(fn, "__module__", "") or "")
+    if module is None:
+        return None
+    for name, value in vars(module).items():
+        if value is obj and not name.startswith("__"):
+            return f"{module.__name__}:{name}"
+    return None
+
+
+def abstraction_from_spec(spec: str | dict | Abstraction | AbstractionFn) -> Abstraction:
+    """The abstraction of a JSON form made by :func:`abstraction_spec` (other values pass through).
+
+    Raises:
+        ConfigurationError: the form names nothing importable, or is not one of the two forms.
+    """
+    import importlib
+
+    if isinstance(spec, dict):
+        if set(spec) != {"from_info"} or not isinstance(spec["from_info"], dict):
+            raise ConfigurationError(f"an abstraction given as a dict is {{'from_info': {{pred: key}}}}, got {spec!r}")
+        return from_info(**spec["from_info"])
+    if isinstance(spec, str):
+        module_name, _, attr = spec.partition(":")
+        try:
+            value = getattr(importlib.import_module(module_name), attr) if attr else None
+        except (ImportError, AttributeError):
+            value = None
+        if value is None:
+            raise ConfigurationError(
+                f"abstraction {spec!r} names nothing importable; give 'module:name', "
+                "e.g. 'planshape.envs.flag_maze:flag_maze_abstraction'"
+            )
+        return as_abstraction(value)
+    return as_abstraction(spec)
+
+
+__all__ = [
+    "Abstraction",
+    "AbstractionFn",
+    "InfoAtoms",
+    "abstraction_from_spec",
+    "abstraction_spec",
+    "as_abstraction",
+    "from_info",
+    "parse_atom",
+    "takes_env",
+]

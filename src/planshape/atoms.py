@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 from collections.abc import Callable, Iterable
 
-from planshape.errors import ConfigurationError
+from planshape.errors import AbstractionError, ConfigurationError
 
 AtomLike = str | tuple
 
@@ -60,11 +60,37 @@ def canonical(atom: AtomLike) -> str:
     return make_atom(predicate, args)
 
 
-def canonical_set(atoms: Iterable[AtomLike]) -> frozenset[str]:
-    """Canonical spellings of several atoms, as a frozenset."""
+def not_atoms(atoms: object, source: str | None = None) -> ConfigurationError | AbstractionError:
+    """The error for a value that is not an iterable of atoms (``None``, a number, ...).
+
+    Args:
+        atoms: the value received.
+        source: what produced it, e.g. ``"abstraction flag_maze_abstraction"``; the error is then
+            an :class:`~planshape.errors.AbstractionError` naming it, else a ``ConfigurationError``.
+    """
+    shown = f"{type(atoms).__name__}: {atoms!r:.80}"
+    if source is None:
+        return ConfigurationError(f"atoms must be an iterable of atoms (strings or tuples), got {shown}")
+    return AbstractionError(
+        f"{source} returned {shown}, not an iterable of atoms: return a list, set or frozenset of atoms "
+        "such as ['robot-in(roomb)'] or [('robot-in', 'roomb')] (an empty list when no atom is true)"
+    )
+
+
+def canonical_set(atoms: Iterable[AtomLike], *, source: str | None = None) -> frozenset[str]:
+    """Canonical spellings of several atoms, as a frozenset (a single string or tuple is one atom).
+
+    Raises:
+        ConfigurationError: an atom in no accepted form, or ``atoms`` not iterable (an
+            :class:`~planshape.errors.AbstractionError` naming ``source`` when it is given).
+    """
     if isinstance(atoms, str | tuple):
         atoms = [atoms]
-    return frozenset(canonical(a) for a in atoms)
+    try:
+        items = iter(atoms)
+    except TypeError:
+        raise not_atoms(atoms, source) from None
+    return frozenset(canonical(a) for a in items)
 
 
 class CanonicalCache:
@@ -82,13 +108,20 @@ class CanonicalCache:
     Args:
         then: a function of the canonical set whose result is returned (and remembered).
         max_size: the most reports remembered.
+        source: what reports the atoms, named in the error for a report that is not an
+            iterable (``None``, a number): e.g. ``"abstraction flag_maze_abstraction"``.
     """
 
     def __init__(
-        self, then: Callable[[frozenset[str]], frozenset[str]] | None = None, max_size: int = 100_000
+        self,
+        then: Callable[[frozenset[str]], frozenset[str]] | None = None,
+        max_size: int = 100_000,
+        *,
+        source: str | None = None,
     ) -> None:
         self.then = then
         self.max_size = int(max_size)
+        self.source = source
         # Separate memories, so that a list of atoms and a tuple (one atom) with the same items differ.
         # Both are cleared in place, never replaced: callers may keep references for a quicker lookup.
         self._memo: dict[object, frozenset[str]] = {}
@@ -104,7 +137,11 @@ class CanonicalCache:
         elif t is set:
             memo, key = self._memo_items, frozenset(atoms)
         else:
-            return self._compute(list(atoms))  # read once: it may be a generator
+            try:
+                items = iter(atoms)
+            except TypeError:  # None or a number: say which abstraction, not "object is not iterable"
+                raise not_atoms(atoms, self.source) from None
+            return self._compute(list(items))  # read once: it may be a generator
         try:
             return memo[key]
         except KeyError:
@@ -117,7 +154,7 @@ class CanonicalCache:
             return self._compute(atoms)
 
     def _compute(self, atoms: Iterable[AtomLike]) -> frozenset[str]:
-        z = canonical_set(atoms)
+        z = canonical_set(atoms, source=self.source)
         return z if self.then is None else self.then(z)
 
 

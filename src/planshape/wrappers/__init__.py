@@ -8,13 +8,15 @@ from planshape.abstraction import Abstraction, as_abstraction, from_info
 from planshape.wrappers.check import AbstractionReport, check_abstraction
 from planshape.wrappers.prepared import PreparedShaping, prepare_shaping
 from planshape.wrappers.shape_env import shape_env
-from planshape.wrappers.shape_reward import AtomValidator, ShapeReward
+from planshape.wrappers.shape_reward import AtomValidator, EnvRewardError, ResetNeededError, ShapeReward
 
 __all__ = [
     "Abstraction",
     "AbstractionReport",
     "AtomValidator",
+    "EnvRewardError",
     "PreparedShaping",
+    "ResetNeededError",
     "ShapeReward",
     "as_abstraction",
     "check_abstraction",

@@ -28,7 +28,7 @@ from planshape.potentials.base import Potential, WeightedSum
 from planshape.potentials.episode import DEFAULT_CACHE_SIZE, EpisodePotential, ProblemLike
 from planshape.potentials.registry import build_potential, get_potential_spec
 from planshape.potentials.registry import potential_options as options_of
-from planshape.wrappers.shape_reward import ShapeReward
+from planshape.wrappers.shape_reward import ShapeReward, check_gamma
 
 #: What ``problem`` may be: a file, PDDL text, a spec, or a function of the episode's start.
 ProblemArg = str | Path | ProblemSpec | Mapping[str, Any] | Callable[[Any, Mapping[str, Any]], ProblemLike] | None
@@ -114,19 +114,21 @@ class PreparedShaping:
         if not isinstance(env, gym.Env):
             raise ConfigurationError(f"env must be a gymnasium.Env, got {type(env).__name__}")
         self.wrapped += 1
+        return ShapeReward(env, potential, **self.wrapper_kwargs())
+
+    def wrapper_kwargs(self) -> dict[str, Any]:
+        """The arguments of :class:`ShapeReward` besides the env and the potential."""
         episode = self.follows_episode
-        return ShapeReward(
-            env,
-            potential,
-            self.gamma,
-            abstraction=self.abstraction,
-            task=None if episode else self.task,
-            plan=None if episode else self.plan,
-            zero_terminal=self.zero_terminal,
-            ignore_unknown_atoms=self.ignore_unknown_atoms,
+        return {
+            "gamma": self.gamma,
+            "abstraction": self.abstraction,
+            "task": None if episode else self.task,
+            "plan": None if episode else self.plan,
+            "zero_terminal": self.zero_terminal,
+            "ignore_unknown_atoms": self.ignore_unknown_atoms,
             # The episode potential checks the atoms against each episode's own task.
-            check_atoms=not episode,
-        )
+            "check_atoms": not episode,
+        }
 
     __call__ = wrap  # so it can be passed where a wrapper is expected, e.g. gym.make_vec(wrappers=[prepared])
 
@@ -135,8 +137,7 @@ class PreparedShaping:
 
 
 def _check_gamma(gamma: Any) -> None:
-    if isinstance(gamma, bool) or not isinstance(gamma, int | float) or not 0.0 < gamma <= 1.0:
-        raise ConfigurationError(f"gamma must be the learner's discount, a number in (0, 1], got {gamma!r}")
+    check_gamma(gamma)  # the wrapper's own rule, so prepare_shaping accepts exactly the gammas ShapeReward does
 
 
 def prepare_shaping(

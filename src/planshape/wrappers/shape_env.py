@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 
-from planshape.abstraction import Abstraction, AbstractionFn
+from planshape.abstraction import Abstraction, AbstractionFn, abstraction_from_spec, abstraction_spec
 from planshape.errors import ConfigurationError
 from planshape.planning.plan import Plan
 from planshape.planning.task import Task
@@ -86,6 +87,15 @@ def shape_env(
     """
     if not isinstance(env, gym.Env):
         raise ConfigurationError(f"env must be a gymnasium.Env, got {type(env).__name__}")
+    if plan is None and precompute is None and not isinstance(domain, Task) and not callable(problem):
+        record = _json_record(
+            domain=domain, problem=problem, abstraction=abstraction, gamma=gamma, potential=potential,
+            planner=planner, plan_file=plan_file, scale=scale, max_return=max_return, timeout=timeout, reader=reader,
+            zero_terminal=zero_terminal, ignore_unknown_atoms=ignore_unknown_atoms, cache_size=cache_size,
+            **potential_options,
+        )
+        if record is not None:
+            return ShapeRewardFromPDDL(env, **record)
     prepared = prepare_shaping(
         domain, problem, abstraction=abstraction, gamma=gamma, potential=potential, planner=planner, plan=plan,
         plan_file=plan_file, scale=scale, max_return=max_return, timeout=timeout, reader=reader,
@@ -97,4 +107,59 @@ def shape_env(
     return prepared._wrap(env, prepared.potential)
 
 
-__all__ = ["potential_from_spec", "shape_env"]
+def _json_record(**call: Any) -> dict[str, Any] | None:
+    """``call`` with paths as strings and the abstraction in its JSON form, or ``None`` if it has none."""
+    record = {k: str(v) if isinstance(v, Path) else v for k, v in call.items()}
+    if isinstance(record["abstraction"], str | dict):
+        spec = record["abstraction"]
+    else:
+        spec = abstraction_spec(record["abstraction"])
+    if spec is None:
+        return None
+    record["abstraction"] = spec
+    try:
+        json.dumps(record, allow_nan=False)
+    except (TypeError, ValueError):  # an object (a Potential, a Path inside a list ...): no JSON form
+        return None
+    return record
+
+
+class ShapeRewardFromPDDL(ShapeReward):
+    """A :class:`ShapeReward` that records the names and paths it was made from, not objects.
+
+    :func:`shape_env` returns one when every argument has a JSON form: files or PDDL text,
+    potential names (or ``{name: weight}``), numbers and strings, and an abstraction given as
+    ``"module:name"``, made by :func:`~planshape.abstraction.from_info`, or bound to a
+    module-level name (such as ``planshape.envs.flag_maze_abstraction``). Then
+    ``env.spec.to_json()`` works, and ``gym.make(env.spec)`` re-makes the shaped env by
+    reading and planning again (with a planner whose plans vary between processes, such as
+    pyperplan or symk-opt, the re-made env may follow another plan of the same length).
+    Otherwise (a Potential, Task or Plan object, a problem function, a lambda abstraction)
+    :func:`shape_env` returns a plain :class:`ShapeReward`, whose spec holds those objects and
+    cannot be written as JSON.
+
+    Args:
+        env: the environment.
+        domain: the PDDL domain (file or text).
+        problem: the PDDL problem (file or text).
+        abstraction: ``"module:name"``, ``{"from_info": {predicate: info_key}}``, or an abstraction.
+        gamma: the learner's discount.
+        **call: the other arguments of :func:`shape_env`.
+    """
+
+    def __init__(self, env: gym.Env, domain: str, problem: str | None = None, *,
+                 abstraction: str | dict | Abstraction | AbstractionFn, gamma: float, **call: Any) -> None:
+        prepared = prepare_shaping(domain, problem, abstraction=abstraction_from_spec(abstraction), gamma=gamma,
+                                   **call)
+        ShapeReward.__init__(self, env, prepared.potential, **prepared.wrapper_kwargs())
+        # What gymnasium puts in env.spec: the call, not the objects it made.
+        self._saved_kwargs = {"domain": domain, "problem": problem, "abstraction": abstraction,
+                              "gamma": prepared.gamma, **call}
+
+    @classmethod
+    def class_name(cls) -> str:
+        """``"ShapeReward"``: it is one, and reprs and spec names say so (the spec's entry point is this class)."""
+        return "ShapeReward"
+
+
+__all__ = ["ShapeRewardFromPDDL", "potential_from_spec", "shape_env"]

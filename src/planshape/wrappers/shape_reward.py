@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import numbers
 import warnings
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
+import numpy as np
 
 from planshape.abstraction import Abstraction, AbstractionFn, as_abstraction
 from planshape.atoms import CanonicalCache, parse_atom, restrict
-from planshape.errors import AbstractionError, ConfigurationError
+from planshape.errors import AbstractionError, ConfigurationError, PlanshapeError
 from planshape.planning.names import closest
 from planshape.planning.plan import Plan
 from planshape.planning.task import Task
@@ -19,6 +21,31 @@ from planshape.potentials.base import Potential
 INFO_KEY = "planshape"
 
 _MEMO_SIZE = 100_000
+
+
+class ResetNeededError(PlanshapeError, gym.error.ResetNeeded):
+    """``step()`` was called on a :class:`ShapeReward` before ``reset()``, or after an episode ended.
+
+    Also a :class:`gymnasium.error.ResetNeeded`, the error of gymnasium's ``OrderEnforcing``,
+    so code that catches that one catches this one too.
+    """
+
+
+class EnvRewardError(PlanshapeError, TypeError):
+    """The wrapped env returned a reward that is not a real number (``None``, a string, an array)."""
+
+
+def check_gamma(gamma: Any) -> float:
+    """``gamma`` as a float, when it is a real number in (0, 1] (numpy reals included, ``bool`` not).
+
+    Raises:
+        ConfigurationError: anything else, shown with its value.
+    """
+    if isinstance(gamma, bool | np.bool_) or not isinstance(gamma, numbers.Real) or not 0.0 < gamma <= 1.0:
+        raise ConfigurationError(
+            f"gamma must be the learner's discount, a real number in (0, 1], got {type(gamma).__name__}: {gamma!r}"
+        )
+    return float(gamma)
 
 
 class AtomValidator:
@@ -164,6 +191,14 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     error), and a reader takes all the facts of a step at once. The env's info dict itself is
     not modified; each step gets a new one.
 
+    Episodes: like gymnasium's ``OrderEnforcing``, ``step()`` needs ``reset()`` first, and
+    again after every step that returned ``terminated`` *or* ``truncated`` (the gymnasium
+    convention; vector envs and stable-baselines3 reset for you): shaping from the Φ of a
+    finished episode, or from a made-up Φ = 0 before the first reset, would be silently
+    wrong, so it is a :class:`ResetNeededError`. The env's reward must be a real number (a
+    numpy scalar or a 0-d array of one is fine), else :class:`EnvRewardError`; a nan or
+    infinite reward passes through, with a ``UserWarning`` once per wrapper.
+
     Checks, so that Φ is never 0 by accident: a plan potential (``potential.follows_plan``,
     or one with a :meth:`~planshape.potentials.Potential.start_state`) needs ``task=``, the
     task its plan was made for, so that every atom the abstraction reports is checked
@@ -175,7 +210,7 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     Args:
         env: the environment.
         potential: a :class:`~planshape.potentials.Potential`.
-        gamma: the learner's discount, in (0, 1].
+        gamma: the learner's discount, a real number in (0, 1] (numpy reals too; kept as a float).
         abstraction: maps ``(observation, info)`` or ``(observation, info, env)`` to atoms (an
             :class:`Abstraction` or callable).
         task: the task the atoms must belong to; when given, unknown atoms are errors.
@@ -194,7 +229,8 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     Raises:
         ConfigurationError: a bad argument, or a plan potential without ``task=`` (see above).
-        AbstractionError: the abstraction declares predicates the task does not define, or only static ones.
+        AbstractionError: the abstraction declares predicates the task does not define, or only static
+            ones; at a step, it reports an unknown atom or something that is not an iterable of atoms.
     """
 
     def __init__(
@@ -215,8 +251,7 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 f"potential must be a planshape Potential (see planshape.potentials), got {potential!r}; "
                 "shape_env() builds one from a name"
             )
-        if isinstance(gamma, bool) or not isinstance(gamma, int | float) or not 0.0 < gamma <= 1.0:
-            raise ConfigurationError(f"gamma must be the learner's discount, a number in (0, 1], got {gamma!r}")
+        gamma = check_gamma(gamma)
         gym.utils.RecordConstructorArgs.__init__(
             self,
             potential=potential,
@@ -249,7 +284,7 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.potential = potential
         self.task = task
         self.plan = plan
-        self.gamma = float(gamma)
+        self.gamma = gamma
         self.check_atoms = check_atoms
         self.abstraction = as_abstraction(abstraction)
         predicates = self.abstraction.predicates
@@ -258,7 +293,12 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._validate = AtomValidator(task, predicates, ignore_unknown=ignore_unknown_atoms)
         self.zero_terminal = bool(zero_terminal)
         self.start_matched: bool | None = None
-        self._phi = 0.0
+        # Φ of the current state; None before the first reset and after an episode ended, so
+        # that step() refuses to shape from a stale (or made-up 0) Φ with one attribute test.
+        self._phi: float | None = None
+        # Reward types known to be real numbers (numpy scalar types join at their first step).
+        self._real_rewards: set[type] = {float, int}
+        self._warned_nonfinite = False
         self._warned_start = False
         self._start_seen: dict[tuple[frozenset[str], frozenset[str]], bool] = {}
         # The fast path of each step: the function itself, the env it reads (copied along with
@@ -267,7 +307,9 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._fn = self.abstraction.fn
         self._takes_env = self.abstraction.takes_env
         self._abs_env = env.unwrapped
-        self._atoms = CanonicalCache(then=self._validate, max_size=_MEMO_SIZE)
+        self._atoms = CanonicalCache(
+            then=self._validate, max_size=_MEMO_SIZE, source=f"abstraction {self.abstraction.name}"
+        )
         # The cache's own memories (cleared in place, never replaced), looked up directly in step().
         self._memo, self._memo_items = self._atoms._memo, self._atoms._memo_items
 
@@ -292,16 +334,48 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict]:
         """Reset the env and start a new episode of the potential (Fig. 1's ``last`` = 0)."""
+        self._phi = None  # a reset that fails half-way leaves the wrapper needing another
         observation, info = self.env.reset(seed=seed, options=options)
         self.potential.begin_episode(observation, info)
         self.potential.reset()
-        self._phi, z = self._enter(observation, info)
+        phi, z = self._enter(observation, info)
         self._check_start(z)
         if INFO_KEY in info:
             raise self._collision(info)
         info = dict(info)
-        info[INFO_KEY] = dict(self.potential.info(), potential=self._phi, abstract_state=z)
+        info[INFO_KEY] = dict(self.potential.info(), potential=phi, abstract_state=z)
+        self._phi = phi
         return observation, info
+
+    def _reset_needed(self) -> ResetNeededError:
+        return ResetNeededError(
+            f"ShapeReward.step() on {self.env} needs an episode in progress: call reset() first (before the "
+            "first step, and after each step that returned terminated or truncated); Φ of the current state "
+            "is unknown, so the shaping would be wrong"
+        )
+
+    def _env_reward(self, reward: Any) -> float:
+        """The env's reward as a float, when it is a real number (a numpy scalar or 0-d array included)."""
+        if isinstance(reward, numbers.Real):
+            self._real_rewards.add(type(reward))
+            return float(reward)
+        # An ndarray is not remembered: only a 0-d one of a real dtype is a reward.
+        if isinstance(reward, np.ndarray) and reward.ndim == 0 and reward.dtype.kind in "biuf":
+            return float(reward)
+        raise EnvRewardError(
+            f"env {self.env} returned reward {reward!r:.80} ({type(reward).__name__}) from step(), which is not a "
+            "real number; ShapeReward adds the shaping to a scalar reward (for a vector of rewards, shape each "
+            "env of a vector env, or reduce the reward to a number in a wrapper inside ShapeReward)"
+        )
+
+    def _warn_nonfinite(self, reward: float) -> None:
+        self._warned_nonfinite = True
+        warnings.warn(
+            f"env {self.env} returned a reward of {reward}; the shaped reward is {reward} too, which a learner "
+            "cannot use. Check the env's reward. This warning is shown once per wrapper",
+            UserWarning,
+            stacklevel=3,
+        )
 
     def _check_start(self, z: frozenset[str]) -> None:
         start = self.potential.start_state()
@@ -335,7 +409,16 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         )
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict]:
-        """Step the env and add F = γΦ(s') − Φ(s) to its reward."""
+        """Step the env and add F = γΦ(s') − Φ(s) to its reward.
+
+        Raises:
+            ResetNeededError: before the first ``reset()``, or after a step that returned
+                ``terminated`` or ``truncated`` (Φ of the current state is then unknown).
+            EnvRewardError: the env's reward is not a real number.
+        """
+        phi = self._phi
+        if phi is None:
+            raise self._reset_needed()
         observation, reward, terminated, truncated, info = self.env.step(action)
         # _enter, inlined, with the cache's lookup first: this is the per-step cost every learner pays.
         raw = self._fn(observation, info, self._abs_env) if self._takes_env else self._fn(observation, info)
@@ -346,9 +429,11 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         potential = self.potential
         phi_next = float(potential(z))
         target = 0.0 if (terminated and self.zero_terminal) else phi_next
-        shaping = self.gamma * target - self._phi
-        env_reward = float(reward)
-        self._phi = phi_next
+        shaping = self.gamma * target - phi
+        env_reward = float(reward) if type(reward) in self._real_rewards else self._env_reward(reward)
+        if env_reward - env_reward and not self._warned_nonfinite:  # x − x is 0.0 (falsy) unless x is nan or ±inf
+            self._warn_nonfinite(env_reward)
+        self._phi = None if (terminated or truncated) else phi_next
         if INFO_KEY in info:
             raise self._collision(info)
         # A copy: a potential may keep the dict it returns, and earlier infos must stay as they were.
