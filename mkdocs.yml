@@ -23,6 +23,7 @@ nav:
       - Using planshape with Stable-Baselines3: sb3.md
       - Reproducing the paper: reproduction.md
       - Reproduction report: reproduction/report.md
+      - What planshape guarantees: guarantees.md
   - Studies:
       - Overview: studies/index.md
       - MiniGrid DoorKey: studies/doorkey.md

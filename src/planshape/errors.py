@@ -115,3 +115,11 @@ class MissingDependencyError(PlanshapeError, ImportError):
 
 class OutputPathError(PlanshapeError):
     """An output cannot be written where it was asked: not a regular file or a new path."""
+
+
+class OutputLockedError(PlanshapeError):
+    """Another process holds the lock of an output folder (the message names its pid and start time)."""
+
+
+class MemoryLimitError(PlanshapeError):
+    """A run set would need more memory than the machine has available (the message shows both)."""

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
+
+from planshape.cli.types import non_negative_int, output_folder, positive_int
 
 #: ``--quick``: runs and episodes per experiment (about a minute on 2 cores).
 QUICK_RUNS = 3
@@ -26,12 +29,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help=f"{QUICK_RUNS} runs x {QUICK_EPISODES} episodes (default out: results/quick)",
     )
     p.add_argument("--only", nargs="+", metavar="NAME", help="experiments or aliases (fig3, fig7, fig8, ...)")
-    p.add_argument("--runs", type=int, help="runs per experiment (default 10)")
-    p.add_argument("--episodes", type=int, help="episodes per run (default 100000)")
-    p.add_argument("--jobs", type=int, default=None, help="worker processes (default: CPU count)")
-    p.add_argument("--out", help="output folder (default results/reproduce, or results/quick)")
-    p.add_argument("--seed", type=int, default=None, help="base seed")
-    p.add_argument("--planning-steps", type=int, default=None, help="Dyna-Q's n (default from planshape.agents)")
+    p.add_argument("--runs", type=positive_int, help="runs per experiment (default 10)")
+    p.add_argument("--episodes", type=positive_int, help="episodes per run (default 100000)")
+    p.add_argument("--jobs", type=positive_int, default=None, help="worker processes (default: CPU count)")
+    p.add_argument("--out", type=output_folder, help="output folder (default results/reproduce, or results/quick)")
+    p.add_argument("--seed", type=non_negative_int, default=None, help="base seed")
+    p.add_argument("--planning-steps", type=non_negative_int, default=None,
+                   help="Dyna-Q's n (default from planshape.agents)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -41,7 +45,13 @@ def run(args: argparse.Namespace) -> int:
     from planshape.experiments.reproduction.configs import select_configs
     from planshape.experiments.reproduction.plots import make_plots
     from planshape.experiments.reproduction.report import write_report
-    from planshape.experiments.reproduction.runner import DEFAULT_SEED, run_configs
+    from planshape.experiments.reproduction.runner import (
+        DEFAULT_SEED,
+        RunInterrupted,
+        lock_output,
+        run_configs,
+        terminate_raises,
+    )
 
     runs, episodes = args.runs, args.episodes
     if args.quick:
@@ -52,9 +62,24 @@ def run(args: argparse.Namespace) -> int:
     configs = select_configs(args.only, runs=runs, episodes=episodes, **extra)
     seed = DEFAULT_SEED if args.seed is None else args.seed
     t0 = time.perf_counter()
-    stats = run_configs(configs, out, jobs=args.jobs, base_seed=seed, progress=not args.no_progress)
-    plots = make_plots(out, configs)
-    report = write_report(out, configs)
+    # One lock over the runs, the plots and the report: a second reproduce into --out fails at once.
+    with lock_output(out), terminate_raises():
+        try:
+            stats = run_configs(configs, out, jobs=args.jobs, base_seed=seed, progress=not args.no_progress)
+        except RunInterrupted as exc:
+            # The complete runs are kept; the report and plots describe them, as summary.csv does.
+            if exc.stats is not None and exc.stats.described:
+                make_plots(out, exc.stats.described)
+                write_report(out, exc.stats.described)
+            done = exc.stats.complete if exc.stats is not None else 0
+            print(
+                f"planshape reproduce: interrupted ({exc}); {done} complete runs kept in {out}, "
+                "run the same command to finish",
+                file=sys.stderr,
+            )
+            return 128 + exc.signum
+        plots = make_plots(out, stats.described)
+        report = write_report(out, stats.described)
     total = time.perf_counter() - t0
     print(
         f"{stats.jobs} runs ({stats.ran} run, {stats.skipped} already complete), {stats.total_steps:,} steps, "

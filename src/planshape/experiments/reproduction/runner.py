@@ -6,23 +6,36 @@ Layout of ``out``::
     summary.csv                       one row per run (final performance)
     runs/<config>/<shaping>/run<r>.npz   env_return (float64), flags (int8), steps (int32)
                                          [+ entries, visited_abstract, visited_states]
-    runs/<config>/<shaping>/run<r>.json  the job's config, seed and timing
+    runs/<config>/<shaping>/run<r>.json  the job's config, seed, fingerprint and timing
+    .lock                             held (``fcntl.flock``) while a process writes here
 
-A run file is written to a temporary file and renamed into place (``os.replace``), so a
-file that exists is complete. Restarting with the same ``out`` skips runs whose file
-exists, loads and matches the job (episodes and seed); anything else is (re)run.
+Each file is written to a temporary file and renamed into place (``os.replace``). A run is
+complete when its ``.json`` loads and holds the job's fingerprint (a hash of everything that
+determines its numbers, :func:`job_fingerprint`) and its ``.npz`` loads with the job's episodes
+and seed; restarting with the same ``out`` skips complete runs and redoes the others. The
+``.npz`` of a run to redo is removed before its new ``.json`` is written, so a stale ``.npz``
+never sits next to a matching ``.json``.
+
+``summary.csv`` and ``config.json`` describe every complete run in ``out``: the configs of this
+call and those of earlier calls into the same folder (:func:`describe_out`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import hashlib
+import json
 import os
 import platform
+import signal
 import sys
+import threading
 import time
-from collections.abc import Iterable
+import warnings
+from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields, replace
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -30,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from planshape.envs import ABSTRACT_PREDICATES, FLAG_REWARD
-from planshape.errors import ConfigurationError
+from planshape.errors import ConfigurationError, MemoryLimitError, OutputLockedError, OutputPathError, PlanshapeError
 from planshape.experiments.compiled.engine import Learner, Shaping, World, run_engine
 from planshape.experiments.compiled.tabulate import world_of
 from planshape.experiments.reproduction.configs import SHAPING_POTENTIALS, ExperimentConfig, run_seed
@@ -55,6 +68,8 @@ class Job:
     record_episodes: int
     max_episode_steps: int
     meta: dict[str, Any]
+    fingerprint: str = ""
+    base_seed: int = DEFAULT_SEED
 
     def path(self, out: Path) -> Path:
         """The run's ``.npz`` file."""
@@ -168,6 +183,85 @@ def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = Non
     return tables, info
 
 
+@cache
+def _file_sha256(path: str) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+@cache
+def _planshape_version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("planshape")
+    except metadata.PackageNotFoundError:  # pragma: no cover - running from a source tree
+        return "unknown"
+
+
+def _arrays_sha256(*arrays: np.ndarray | None) -> str:
+    h = hashlib.sha256()
+    for a in arrays:
+        if a is None:
+            h.update(b"none")
+        else:
+            a = np.ascontiguousarray(a)
+            h.update(f"{a.dtype.str}{a.shape}".encode())
+            h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _pddl_files(config: ExperimentConfig) -> dict[str, str]:
+    """SHA-256 of the PDDL and plan files a config's runs read."""
+    from planshape.envs import get_pair
+
+    pair = get_pair(config.pair)
+    paths = [pair.domain, pair.problem]
+    src = config.plan_source if isinstance(config.plan_source, str) else pair.plan_file
+    if src is not None:
+        paths.append(src)
+    return {p: _file_sha256(_resolve(p)) for p in paths}
+
+
+def job_fingerprint(
+    config: ExperimentConfig, shaping: str, seed: tuple[int, ...], tables: Shaping | None, info: dict[str, Any]
+) -> str:
+    """A hash of everything that determines a run's numbers.
+
+    It covers the config's fields (all but ``runs``, which does not change any one run), the
+    shaping, the run's seed, the tabulated potential (its arrays and scalars) and the plan's
+    actions, the maze's arrays, the planshape version and the SHA-256 of the PDDL and plan files.
+    """
+    world = _world(get_map_name(config), config.max_episode_steps)
+    pot = None
+    if tables is not None:
+        pot = {
+            "arrays": _arrays_sha256(tables.plan_step, tables.static_phi),
+            "plan_weight": float(tables.plan_weight),
+            "strict": bool(tables.strict),
+            "gamma": float(tables.gamma),
+            "zero_terminal": bool(tables.zero_terminal),
+        }
+    doc = {
+        "config": {k: v for k, v in config.to_json().items() if k != "runs"},
+        "shaping": shaping,
+        "seed": [int(x) for x in seed],
+        "potential": pot,
+        "plan": info.get("plan_actions"),
+        "world": _arrays_sha256(world.next_cell, world.flag_of_cell, world.area_of_cell)
+        + f"/{world.start_cell}/{world.goal_cell}/{world.n_flags}/{world.max_episode_steps}",
+        "planshape": _planshape_version(),
+        "pddl": _pddl_files(config),
+    }
+    return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:24]
+
+
+def get_map_name(config: ExperimentConfig) -> str:
+    """The map of a config's pair."""
+    from planshape.envs import get_pair
+
+    return get_pair(config.pair).map_name
+
+
 def expand(configs: Iterable[ExperimentConfig], base_seed: int = DEFAULT_SEED) -> list[Job]:
     """All jobs of the configs (config × shaping × run), plans and tables computed once."""
     from planshape.envs import get_pair
@@ -188,7 +282,16 @@ def expand(configs: Iterable[ExperimentConfig], base_seed: int = DEFAULT_SEED) -
             tables, info = shaping_for(c, s, cache)
             for r in range(c.runs):
                 seed = tuple(run_seed(base_seed, c, s, r))
-                meta = {"config": c.to_json(), "shaping": s, "run": r, "seed": list(seed), "shaping_info": info}
+                fp = job_fingerprint(c, s, seed, tables, info)
+                meta = {
+                    "config": c.to_json(),
+                    "shaping": s,
+                    "run": r,
+                    "seed": list(seed),
+                    "base_seed": int(base_seed),
+                    "fingerprint": fp,
+                    "shaping_info": info,
+                }
                 jobs.append(
                     Job(
                         c.name,
@@ -202,6 +305,8 @@ def expand(configs: Iterable[ExperimentConfig], base_seed: int = DEFAULT_SEED) -
                         c.record_episodes,
                         c.max_episode_steps,
                         meta,
+                        fp,
+                        int(base_seed),
                     )
                 )
     return jobs
@@ -215,6 +320,49 @@ def expand(configs: Iterable[ExperimentConfig], base_seed: int = DEFAULT_SEED) -
 @cache
 def _world(map_name: str, max_episode_steps: int) -> World:
     return world_of(map_name, max_episode_steps)
+
+
+#: The reproduce process a pool worker serves (set by :func:`_worker_init`; ``None`` in the parent).
+_PARENT_PID: int | None = None
+
+
+def _parent_gone() -> bool:
+    return _PARENT_PID is not None and os.getppid() != _PARENT_PID
+
+
+def _watch_parent(interval: float) -> None:
+    # Fallback for when PR_SET_PDEATHSIG is not there (not Linux) or did not fire: a worker whose
+    # parent died is re-parented, so its parent pid changes.
+    while True:
+        time.sleep(interval)
+        if _parent_gone():
+            os._exit(1)
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Pool worker set-up: die with the parent, leave interrupts to the parent, drop the folder lock."""
+    global _PARENT_PID
+    _PARENT_PID = parent_pid
+    # The parent handles Ctrl-C and terminates the workers; a worker that raised KeyboardInterrupt
+    # itself would print a traceback and break the pool.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    # A forked worker inherits the lock's descriptor; closing it lets the lock go when the parent dies.
+    for fd in list(_HELD_LOCKS.values()):
+        with contextlib.suppress(OSError):
+            os.close(fd[0])
+    _HELD_LOCKS.clear()
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+        except (OSError, AttributeError):  # pragma: no cover - no prctl: the watcher thread remains
+            pass
+    if _parent_gone():  # the parent died before prctl took effect
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(0.5,), daemon=True, name="planshape-parent-watch").start()
 
 
 def run_job(job: Job, out: Path) -> dict[str, Any]:
@@ -234,9 +382,13 @@ def run_job(job: Job, out: Path) -> dict[str, Any]:
         arrays["entries"] = res.visits.entries.astype(np.int64)
         arrays["visited_abstract"] = res.visits.visited_abstract
         arrays["visited_states"] = res.visits.visited_states
+    if _parent_gone():  # an orphan writes nothing (the engine holds the GIL, so the watcher may be late)
+        os._exit(1)
     path = job.path(out)
     meta = dict(job.meta, seconds=seconds, total_steps=int(res.steps.sum()), pid=os.getpid())
-    # JSON first: the .npz is the completion marker, so a run with an .npz always has its JSON.
+    # The .npz is the completion marker and the .json carries the fingerprint: remove a stale .npz
+    # first, so that the new .json is never next to an old run's arrays.
+    path.unlink(missing_ok=True)
     write_json_atomic(path.with_suffix(".json"), meta, indent=1)
     write_atomic(path, lambda f: np.savez(f, **arrays))
     return summary_row(job, arrays, seconds)
@@ -268,13 +420,35 @@ def load_run(path: Path) -> dict[str, np.ndarray] | None:
         return None
 
 
+def read_meta(path: Path) -> dict[str, Any] | None:
+    """A run's ``.json`` as a dict, or ``None`` when it is missing, truncated or not an object."""
+    try:
+        meta = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+    return meta if isinstance(meta, dict) else None
+
+
 def _complete(job: Job, out: Path) -> dict[str, np.ndarray] | None:
-    arrays = load_run(job.path(out))
+    """The arrays of a complete run of ``job``, else ``None`` (then the run is redone)."""
+    path = job.path(out)
+    meta = read_meta(path.with_suffix(".json"))
+    if meta is None or not job.fingerprint or meta.get("fingerprint") != job.fingerprint:
+        return None
+    arrays = load_run(path)
     if arrays is None or "env_return" not in arrays or len(arrays["env_return"]) != job.episodes:
         return None
-    if "seed" in arrays and tuple(int(x) for x in arrays["seed"]) != tuple(job.seed):
+    if "seed" not in arrays or tuple(int(x) for x in arrays["seed"]) != tuple(job.seed):
         return None
     return arrays
+
+
+def _seconds_of(job: Job, out: Path) -> float | None:
+    meta = read_meta(job.path(out).with_suffix(".json"))
+    try:
+        return float(meta["seconds"]) if meta is not None else None
+    except (KeyError, TypeError, ValueError):
+        return None
 
 
 # --------------------------------------------------------------------------------------------
@@ -295,12 +469,314 @@ def versions() -> dict[str, str]:
     return out
 
 
-def write_config_json(out: Path, configs: list[ExperimentConfig], base_seed: int, extra: dict | None = None) -> None:
-    """Write ``out/config.json``."""
+# --------------------------------------------------------------------------------------------
+# The folder lock
+# --------------------------------------------------------------------------------------------
+
+#: Locks this process holds: resolved folder -> (descriptor, depth), so that nested holders
+#: (the CLI around :func:`run_configs`) share one lock.
+_HELD_LOCKS: dict[str, tuple[int, int]] = {}
+
+
+@contextlib.contextmanager
+def lock_output(out: str | Path) -> Iterator[Path]:
+    """Hold ``out/.lock`` (``fcntl.flock``, exclusive) for the duration; re-entrant in one process.
+
+    The file holds the holder's pid and start time. The operating system releases the lock when
+    the holder exits, however it exits, so a stale ``.lock`` file does not block anyone.
+
+    Raises:
+        OutputLockedError: another process holds the lock (the message names its pid).
+        OutputPathError: ``out/.lock`` cannot be opened as a file.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    key = str(out.resolve())
+    if key in _HELD_LOCKS:
+        fd, depth = _HELD_LOCKS[key]
+        _HELD_LOCKS[key] = (fd, depth + 1)
+        try:
+            yield out
+        finally:
+            fd, depth = _HELD_LOCKS[key]
+            _HELD_LOCKS[key] = (fd, depth - 1)
+        return
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock, as before
+        yield out
+        return
+    path = out / ".lock"
+    try:
+        # Not the atomic writer: replacing the file would give the next process another inode to lock.
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError as exc:
+        raise OutputPathError(f"cannot open the lock file {str(path)!r}: {exc.strerror}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        holder = os.pread(fd, 200, 0).decode("utf-8", "replace").split()
+        os.close(fd)
+        who = f"pid {holder[0]}, started {' '.join(holder[1:])}" if holder else "another process"
+        raise OutputLockedError(
+            f"{str(out)!r} is in use by {who} (lock {str(path)!r}); wait for it to finish or choose another --out"
+        ) from None
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()} {time.strftime('%Y-%m-%dT%H:%M:%S%z')}\n".encode(), 0)
+    _HELD_LOCKS[key] = (fd, 1)
+    try:
+        yield out
+    finally:
+        _, depth = _HELD_LOCKS[key]
+        if depth > 1:  # pragma: no cover - the nested holder's finally runs first
+            _HELD_LOCKS[key] = (fd, depth - 1)
+        else:
+            del _HELD_LOCKS[key]
+            os.close(fd)
+
+
+# --------------------------------------------------------------------------------------------
+# Interrupts
+# --------------------------------------------------------------------------------------------
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM stopped :func:`run_configs`; the complete runs are kept and described.
+
+    Attributes:
+        signum: the signal (``signal.SIGINT`` or ``signal.SIGTERM``).
+        stats: what was complete when it stopped (summary.csv and config.json say the same).
+    """
+
+    def __init__(self, signum: int, stats: RunStats | None = None) -> None:
+        super().__init__(f"interrupted by {signal.Signals(signum).name}")
+        self.signum = int(signum)
+        self.stats = stats
+
+
+def _raise_terminated(signum: int, frame: Any) -> None:
+    raise RunInterrupted(signum)
+
+
+@contextlib.contextmanager
+def terminate_raises() -> Iterator[None]:
+    """Within the block, SIGTERM raises :class:`RunInterrupted` (as Ctrl-C raises KeyboardInterrupt)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _abort_pool(pool: ProcessPoolExecutor) -> None:
+    """Cancel pending jobs and stop the workers now (running jobs are lost, complete ones kept)."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        with contextlib.suppress(Exception):
+            proc.terminate()
+    deadline = time.monotonic() + 2.0
+    for proc in procs:
+        with contextlib.suppress(Exception):
+            proc.join(max(0.0, deadline - time.monotonic()))
+            if proc.is_alive():
+                proc.kill()
+                proc.join(1.0)
+
+
+# --------------------------------------------------------------------------------------------
+# Workers and memory
+# --------------------------------------------------------------------------------------------
+
+#: Bytes per episode a run holds at its peak: the engine's epsilons, env and shaped returns, flags
+#: and steps (36 B) and the stored copies (13 B), rounded up.
+BYTES_PER_EPISODE = 64
+
+
+def available_cpus() -> int:
+    """CPUs this process may run on (its affinity mask where the OS has one)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to new processes (``psutil`` if installed, else ``sysconf``)."""
+    try:
+        import psutil
+    except ImportError:
+        psutil = None
+    if psutil is not None:
+        return int(psutil.virtual_memory().available)
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):  # pragma: no cover - not POSIX
+        return None
+
+
+def run_memory(config: ExperimentConfig) -> int:
+    """Estimated peak bytes of one run of ``config``: per-episode arrays plus Q (and Dyna-Q's model)."""
+    world = _world(get_map_name(config), config.max_episode_steps)
+    cells = world.n_states * world.n_actions
+    tables = cells * 8 + world.n_abstract * 8
+    if config.learner == "dyna_q":
+        tables += cells * (8 + 8 + 1 + 8 + 8)  # reward, next, terminal, seen state and action
+    if config.record_episodes:
+        tables += world.n_states + world.n_abstract * 9
+    return int(config.episodes) * BYTES_PER_EPISODE + tables
+
+
+def _fmt_bytes(n: float) -> str:
+    for unit in ("B", "KB", "MB", "GB", "TB", "PB"):
+        if n < 1024 or unit == "PB":
+            return f"{n:.1f} {unit}" if unit != "B" else f"{int(n)} B"
+        n /= 1024
+    raise AssertionError  # pragma: no cover
+
+
+def check_memory(configs: list[ExperimentConfig], workers: int) -> int:
+    """Refuse a run set whose ``workers`` largest concurrent runs would not fit in available memory.
+
+    Returns:
+        The estimate in bytes.
+
+    Raises:
+        MemoryLimitError: the estimate exceeds :func:`available_memory`.
+    """
+    per_run = sorted(
+        ((run_memory(c), c) for c in configs for _ in range(len(c.shapings) * c.runs)),
+        key=lambda x: -x[0],
+    )[: max(1, workers)]
+    need = sum(m for m, _ in per_run)
+    have = available_memory()
+    if have is not None and need > have:
+        big = per_run[0][1]
+        raise MemoryLimitError(
+            f"the runs would need about {_fmt_bytes(need)} of memory ({len(per_run)} at once; the largest, "
+            f"{big.name}, {big.episodes:,} episodes x {BYTES_PER_EPISODE} B plus its tables) but "
+            f"{_fmt_bytes(have)} is available; use fewer --episodes or --jobs"
+        )
+    return need
+
+
+# --------------------------------------------------------------------------------------------
+# What the folder holds
+# --------------------------------------------------------------------------------------------
+
+
+def _config_from_json(d: dict[str, Any]) -> ExperimentConfig | None:
+    """Rebuild a config from its ``to_json`` (``None`` for a callable plan source or unknown fields)."""
+    names = {f.name for f in fields(ExperimentConfig)}
+    if not isinstance(d, dict) or set(d) - names or "name" not in d:
+        return None
+    if isinstance(d.get("plan_source"), str) and d["plan_source"].startswith("callable:"):
+        return None
+    kw = dict(d)
+    kw["shapings"] = tuple(kw.get("shapings", ()))
+    try:
+        return ExperimentConfig(**kw)
+    except (PlanshapeError, TypeError, ValueError):
+        return None
+
+
+def _earlier_configs(out: Path, skip: set[str]) -> list[tuple[ExperimentConfig, int]]:
+    """Configs of earlier calls whose run files are in ``out`` (the latest settings of each name)."""
+    runs = out / "runs"
+    if not runs.is_dir():
+        return []
+    found = []
+    for cdir in sorted(p for p in runs.iterdir() if p.is_dir() and p.name not in skip):
+        groups: dict[str, tuple[float, dict, int, int]] = {}
+        for js in cdir.glob("*/run*.json"):
+            meta = read_meta(js)
+            if meta is None or not isinstance(meta.get("config"), dict) or "base_seed" not in meta:
+                continue
+            cfg = meta["config"]
+            if cfg.get("name") != cdir.name:
+                continue
+            key = json.dumps([{k: v for k, v in cfg.items() if k != "runs"}, meta["base_seed"]], sort_keys=True)
+            mtime = js.stat().st_mtime
+            last, _, _, top = groups.get(key, (0.0, cfg, 0, -1))
+            groups[key] = (max(last, mtime), cfg, int(meta["base_seed"]), max(top, int(meta.get("run", 0))))
+        if not groups:
+            continue
+        _, cfg, seed, top = max(groups.values(), key=lambda g: g[0])
+        c = _config_from_json(cfg)
+        if c is not None:
+            found.append((replace(c, runs=top + 1), seed))
+    return found
+
+
+def describe_out(
+    out: str | Path, configs: list[ExperimentConfig], base_seed: int, jobs: list[Job] | None = None
+) -> tuple[list[tuple[ExperimentConfig, int]], list[dict[str, Any]]]:
+    """Every complete run in ``out``: ``([(config, base_seed), ...], summary rows)``.
+
+    The configs of this call come first, each with the runs of it that are complete; then the
+    configs of earlier calls into ``out`` (read from their runs' ``.json``), each with its
+    longest prefix of run indices whose files are all complete (a file of other settings ends
+    the prefix, so the report, which reads runs by index, never mixes settings). A config with
+    no complete run is left out.
+    """
+    out = Path(out)
+    described: list[tuple[ExperimentConfig, int]] = []
+    rows: list[dict[str, Any]] = []
+    groups: list[tuple[ExperimentConfig, int, list[Job], bool]] = []
+    if jobs is None:
+        jobs = expand(configs, base_seed)
+    for c in configs:
+        groups.append((c, base_seed, [j for j in jobs if j.config == c.name], False))
+    for c, seed in _earlier_configs(out, {c.name for c in configs}):
+        try:
+            groups.append((c, seed, expand([c], seed), True))
+        except PlanshapeError as exc:
+            warnings.warn(f"{c.name}: runs in {str(out)!r} are not described: {exc}", stacklevel=2)
+    for c, seed, cjobs, earlier in groups:
+        limit = c.runs
+        done: list[tuple[Job, dict[str, np.ndarray]]] = []
+        for job in cjobs:
+            arrays = _complete(job, out)
+            if arrays is not None:
+                done.append((job, arrays))
+            elif earlier and job.path(out).exists():
+                limit = min(limit, job.run)
+        done = [(j, a) for j, a in done if j.run < limit]
+        if not done:
+            continue
+        described.append((replace(c, runs=limit) if earlier else c, seed))
+        rows.extend(summary_row(j, a, _seconds_of(j, out)) for j, a in done)
+    return described, rows
+
+
+def write_config_json(
+    out: Path,
+    configs: list[ExperimentConfig],
+    base_seed: int,
+    extra: dict | None = None,
+    *,
+    described: list[tuple[ExperimentConfig, int]] | None = None,
+    rows: list[dict[str, Any]] | None = None,
+) -> None:
+    """Write ``out/config.json``: the configs described (default ``configs``), seeds and versions.
+
+    With ``described``, each config entry also holds its ``base_seed`` and ``complete_runs``
+    (counted in ``rows``).
+    """
+    if described is None:
+        entries = [c.to_json() for c in configs]
+    else:
+        count: dict[str, int] = {}
+        for r in rows or []:
+            count[r["config"]] = count.get(r["config"], 0) + 1
+        entries = [dict(c.to_json(), base_seed=seed, complete_runs=count.get(c.name, 0)) for c, seed in described]
     doc = {
         "base_seed": base_seed,
         "final_window": FINAL_WINDOW,
-        "configs": [c.to_json() for c in configs],
+        "configs": entries,
         "versions": versions(),
         **(extra or {}),
     }
@@ -337,13 +813,38 @@ def write_summary(out: Path, rows: list[dict[str, Any]]) -> Path:
 
 @dataclass
 class RunStats:
-    """What :func:`run_configs` did."""
+    """What :func:`run_configs` did.
+
+    Attributes:
+        jobs: runs of the configs asked for.
+        ran: runs computed by this call.
+        skipped: runs found complete.
+        seconds: wall time.
+        total_steps: steps of the complete runs of the configs asked for.
+        workers: processes used (1: this process).
+        described: every config with complete runs in ``out`` (this call's and earlier calls'),
+            with the runs it has; what summary.csv and config.json describe, and what the report
+            and plots should be made from.
+        complete: complete runs in ``out`` (rows of summary.csv).
+    """
 
     jobs: int
     ran: int
     skipped: int
     seconds: float
     total_steps: int
+    workers: int = 1
+    described: list[ExperimentConfig] = field(default_factory=list)
+    complete: int = 0
+
+
+def _remove_stale_temporaries(out: Path) -> None:
+    # Under the lock no one else writes here, so a temporary file is the leftover of a killed writer.
+    runs = out / "runs"
+    if runs.is_dir():
+        for tmp in runs.glob("*/*/.*.tmp"):
+            with contextlib.suppress(OSError):
+                tmp.unlink()
 
 
 def run_configs(
@@ -356,55 +857,115 @@ def run_configs(
 ) -> RunStats:
     """Run every job of ``configs`` (skipping complete ones) and write config.json and summary.csv.
 
+    The folder is locked for the call (:func:`lock_output`). Before anything runs, the memory the
+    concurrent runs need is estimated and the call refused when it exceeds what is available.
+    On SIGINT or SIGTERM, pending jobs are cancelled, the workers terminated, summary.csv and
+    config.json written from the complete runs on disk, and :class:`RunInterrupted` raised.
+
     Args:
         configs: the experiments.
         out: output folder.
-        jobs: worker processes (default ``os.cpu_count()``); 1 runs in this process.
+        jobs: worker processes (default: the CPUs available), capped at the CPUs available and
+            at the runs to do; 1 runs in this process.
         base_seed: the seed all run seeds derive from.
         progress: show a tqdm progress bar.
+
+    Raises:
+        ConfigurationError: no configs, or ``jobs`` is not a positive integer.
+        MemoryLimitError: the runs would not fit in memory.
+        OutputLockedError: another process is writing into ``out``.
+        RunInterrupted: SIGINT or SIGTERM.
     """
     if not configs:
         raise ConfigurationError("no experiments selected")
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int | np.integer) or jobs < 1):
+        raise ConfigurationError(f"jobs must be a positive integer, got {jobs!r}")
+    requested = int(jobs) if jobs is not None else available_cpus()
+    n_runs = sum(len(c.shapings) * c.runs for c in configs)
+    check_memory(configs, min(requested, available_cpus(), n_runs))
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    with lock_output(out), terminate_raises():
+        return _run_locked(configs, out, requested, base_seed, progress)
+
+
+def _run_locked(configs: list[ExperimentConfig], out: Path, requested: int, base_seed: int,
+                progress: bool) -> RunStats:
     t0 = time.perf_counter()
+    _remove_stale_temporaries(out)
     all_jobs = expand(configs, base_seed)
-    write_config_json(out, configs, base_seed)
-    rows: list[dict[str, Any]] = []
-    todo: list[Job] = []
-    for job in all_jobs:
-        arrays = _complete(job, out)
-        if arrays is None:
-            todo.append(job)
-        else:
-            rows.append(summary_row(job, arrays))
-    n_jobs = max(1, int(jobs or os.cpu_count() or 1))
+    todo = [job for job in all_jobs if _complete(job, out) is None]
+    # A run to redo is removed now, not when its new result arrives, so that an interrupted call
+    # leaves no run of other settings where the report reads this config's runs.
+    for job in todo:
+        job.path(out).unlink(missing_ok=True)
+    workers = max(1, min(requested, available_cpus(), len(todo)))
     bar = _bar(len(all_jobs), len(all_jobs) - len(todo), progress)
+
+    def finish() -> RunStats:
+        described, rows = describe_out(out, configs, base_seed, all_jobs)
+        write_summary(out, rows)
+        write_config_json(out, configs, base_seed, described=described, rows=rows)
+        names = {c.name for c in configs}
+        return RunStats(
+            jobs=len(all_jobs),
+            ran=len(todo),
+            skipped=len(all_jobs) - len(todo),
+            seconds=time.perf_counter() - t0,
+            total_steps=int(sum(r["total_steps"] for r in rows if r["config"] in names)),
+            workers=workers,
+            described=[c for c, _ in described],
+            complete=len(rows),
+        )
+
     try:
-        if n_jobs == 1 or len(todo) <= 1:
+        if workers == 1:
             for job in todo:
-                rows.append(run_job(job, out))
+                run_job(job, out)
                 bar.update(1)
         else:
             # Longest jobs first (Dyna-Q, then by episodes) so the pool does not end on a straggler.
             todo.sort(key=lambda j: (j.learner.kind != "dyna_q", -j.episodes))
-            with ProcessPoolExecutor(max_workers=min(n_jobs, len(todo))) as pool:
+            pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(os.getpid(),))
+            try:
                 pending = {pool.submit(run_job, job, out) for job in todo}
                 while pending:
                     done, pending = wait(pending, return_when=FIRST_COMPLETED)
                     for f in done:
-                        rows.append(f.result())
+                        f.result()
                         bar.update(1)
-    finally:
+            except BaseException:
+                _abort_pool(pool)
+                raise
+            pool.shutdown(wait=True)
+    except KeyboardInterrupt as exc:
         bar.close()
-        write_summary(out, rows)
-    return RunStats(
-        jobs=len(all_jobs),
-        ran=len(todo),
-        skipped=len(all_jobs) - len(todo),
-        seconds=time.perf_counter() - t0,
-        total_steps=int(sum(r["total_steps"] for r in rows)),
-    )
+        signum = exc.signum if isinstance(exc, RunInterrupted) else int(signal.SIGINT)
+        # Further signals must not cut the summary short; it is written from what is on disk.
+        with _signals_ignored():
+            stats = finish()
+        stats.ran = sum(1 for j in todo if _complete(j, out) is not None)
+        raise RunInterrupted(signum, stats) from None
+    except BaseException:
+        bar.close()
+        with _signals_ignored():
+            finish()
+        raise
+    bar.close()
+    stats = finish()
+    return stats
+
+
+@contextlib.contextmanager
+def _signals_ignored() -> Iterator[None]:
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
 
 
 class _NoBar:
@@ -426,14 +987,25 @@ def _bar(total: int, initial: int, enabled: bool) -> Any:
 
 
 __all__ = [
+    "BYTES_PER_EPISODE",
     "DEFAULT_SEED",
     "Job",
+    "RunInterrupted",
     "RunStats",
+    "available_cpus",
+    "available_memory",
+    "check_memory",
+    "describe_out",
     "expand",
+    "job_fingerprint",
     "load_run",
+    "lock_output",
     "plan_for",
+    "read_meta",
     "run_configs",
     "run_job",
+    "run_memory",
     "shaping_for",
+    "terminate_raises",
     "versions",
 ]
