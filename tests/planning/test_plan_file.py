@@ -101,3 +101,16 @@ def test_declared_cost_must_match(flags_task, tmp_path):
 def test_ipc_round_trip(flags_task, fig5_plan, tmp_path):
     again = read_plan(flags_task, _plan(tmp_path, fig5_plan.to_ipc()))
     assert again.actions == fig5_plan.actions
+
+
+@pytest.mark.parametrize("line", ["; cost = abc", "; cost =", "; COST = nan", "; cost = inf", "; cost = -3"])
+def test_a_cost_line_that_is_not_a_number_is_an_error(flags_task, tmp_path, line):
+    # Before, "; cost = abc" matched only the comment rule and was ignored.
+    with pytest.raises(PlanFileError) as info:
+        read_plan(flags_task, _plan(tmp_path, FIG5.read_text() + "\n" + line + "\n"))
+    assert "cannot read cost" in str(info.value) and ":" in str(info.value)
+
+
+def test_a_cost_line_with_a_unit_note_is_read(flags_task, tmp_path):
+    plan = read_plan(flags_task, _plan(tmp_path, FIG5.read_text() + "\n; cost = 16 (unit cost)\n"))
+    assert plan.cost == 16 and flags_task.goal <= plan.states[-1]

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from planshape.cli.types import non_negative_int, positive_int
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the ``bench`` command."""
@@ -24,20 +26,23 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default="engine",
         help="engine: the engine against the generic path (default); wrapper: the cost of ShapeReward per step",
     )
-    p.add_argument("--episodes", type=int, default=5000, help="engine episodes per learner (default %(default)s)")
-    p.add_argument("--generic-episodes", type=int, default=30, help="generic-path episodes (default %(default)s)")
+    p.add_argument("--episodes", type=positive_int, default=5000,
+                   help="engine episodes per learner (default %(default)s)")
+    p.add_argument("--generic-episodes", type=positive_int, default=30,
+                   help="generic-path episodes (default %(default)s)")
     p.add_argument(
         "--estimate-episodes",
-        type=int,
+        type=non_negative_int,
         default=100_000,
         help="episodes of the timed full set (1 run per experiment; 0 skips; default %(default)s)",
     )
-    p.add_argument("--jobs", type=int, default=None, help="worker processes for the estimate")
+    p.add_argument("--jobs", type=positive_int, default=None, help="worker processes for the estimate")
     wrapper = p.add_argument_group("wrapper mode")
     wrapper.add_argument("--env", default="Taxi-v4", help="Taxi-v4 (default) or FrozenLake-v1")
-    wrapper.add_argument("--steps", type=int, default=100_000, help="steps per variant (default %(default)s)")
-    wrapper.add_argument("--block", type=int, default=1000, help="steps per timed block (default %(default)s)")
-    wrapper.add_argument("--seed", type=int, default=0, help="seeds the resets and the actions (default %(default)s)")
+    wrapper.add_argument("--steps", type=positive_int, default=100_000, help="steps per variant (default %(default)s)")
+    wrapper.add_argument("--block", type=positive_int, default=1000, help="steps per timed block (default %(default)s)")
+    wrapper.add_argument("--seed", type=non_negative_int, default=0,
+                         help="seeds the resets and the actions (default %(default)s)")
     p.set_defaults(func=run)
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from planshape.cli.common import check_outputs, reading
+from planshape.cli.types import finite_float, path_arg, timeout_seconds
 from planshape.fileio import write_json_atomic
 from planshape.planning import load_task, solve
 from planshape.potentials import PlanPotential
@@ -22,18 +24,22 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("problem", help="PDDL problem file")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--planner", default="fast-downward-opt", help="planner backend (default: %(default)s)")
-    g.add_argument("--plan-file", help="read this IPC plan file instead of planning")
+    g.add_argument("--plan-file", type=path_arg, help="read this IPC plan file instead of planning")
     p.add_argument("--reader", default="up", choices=["up", "tarski"], help="PDDL reader (default: %(default)s)")
-    p.add_argument("--timeout", type=float, default=60.0, help="planner time-out in seconds (default: %(default)s)")
-    p.add_argument("--scale", type=float, default=1.0, help="potential scale omega (default: %(default)s)")
-    p.add_argument("--json", metavar="OUT", help="also write the plan and potential table as JSON")
+    p.add_argument("--timeout", type=timeout_seconds, default=60.0,
+                   help="planner time-out in seconds (default: %(default)s)")
+    p.add_argument("--scale", type=finite_float, default=1.0, help="potential scale omega (default: %(default)s)")
+    p.add_argument("--json", type=path_arg, metavar="OUT", help="also write the plan and potential table as JSON")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``planshape plan``."""
-    task = load_task(args.domain, args.problem, reader=args.reader)
-    if args.plan_file:
+    inputs = [args.domain, args.problem] + ([args.plan_file] if args.plan_file is not None else [])
+    check_outputs([args.json], inputs=inputs)
+    with reading(args.domain, args.problem):
+        task = load_task(args.domain, args.problem, reader=args.reader)
+    if args.plan_file is not None:
         plan = solve(task, "file", plan_file=args.plan_file)
     else:
         plan = solve(task, args.planner, timeout=args.timeout)
@@ -53,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         state = " ".join(sorted(z))
         out.write(f"{i:>4}  {action:<{width}}  {value:>9g}  {state}\n")
         rows.append({"step": i, "action": action or None, "plan_step": step, "potential": value, "state": sorted(z)})
-    if args.json:
+    if args.json is not None:
         write_json_atomic(
             args.json,
             {

@@ -7,6 +7,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from planshape.cli.types import path_arg, positive_int
 from planshape.errors import ConfigurationError
 
 #: Where ``--publish`` writes the page and plots, relative to the current folder (the repository root).
@@ -25,10 +26,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("name", help="the study (see `planshape study --list`)", nargs="?")
     p.add_argument("--list", action="store_true", help="list the studies and exit")
-    p.add_argument("--out", help="folder of the run files (default results/studies/NAME, or NAME-quick with --quick)")
+    p.add_argument("--out", type=path_arg,
+                   help="folder of the run files (default results/studies/NAME, or NAME-quick with --quick)")
     p.add_argument("--quick", action="store_true", help="a tiny budget, to try the command (seconds)")
-    p.add_argument("--seeds", type=int, default=None, help="seeds per condition (default: the study's)")
-    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--seeds", type=positive_int, default=None, help="seeds per condition (default: the study's)")
+    p.add_argument("--jobs", type=positive_int, default=1, help="worker processes (default 1)")
     p.add_argument(
         "--publish",
         action="store_true",

@@ -125,6 +125,11 @@ def planners() -> list[PlannerInfo]:
     return [PlannerInfo(b.name, b.available(), b.optimal, b.description, b.install_hint) for b in _REGISTRY.values()]
 
 
+#: The longest time-out :func:`solve` accepts, in seconds (about 11.6 days): the waits on planner
+#: processes overflow beyond it (e.g. ``1e308``); ``None`` waits without a limit.
+MAX_TIMEOUT = 1e6
+
+
 def solve(
     task: Task,
     planner: str = "fast-downward-opt",
@@ -137,7 +142,8 @@ def solve(
     Args:
         task: the task, from :func:`planshape.load_task`.
         planner: a backend name (see :func:`planners`).
-        timeout: seconds before :class:`~planshape.errors.PlannerTimeoutError`; ``None`` waits.
+        timeout: seconds before :class:`~planshape.errors.PlannerTimeoutError`, positive and at most
+            :data:`MAX_TIMEOUT` (nan and inf are refused); ``None`` waits.
         plan_file: with ``planner="file"``, the IPC plan file to read.
 
     A planner process runs in a private folder under the system's temporary folder (``TMPDIR``),
@@ -151,8 +157,13 @@ def solve(
         PlannerTimeoutError: the planner ran out of time.
         PlanningError: any other planner failure; each error says what to do in its message.
     """
-    if timeout is not None and (not isinstance(timeout, int | float) or timeout <= 0):
-        raise ConfigurationError(f"timeout must be a positive number of seconds or None, got {timeout!r}")
+    if timeout is not None and (
+        isinstance(timeout, bool) or not isinstance(timeout, int | float) or not 0 < timeout <= MAX_TIMEOUT
+    ):  # `not 0 < t` also rejects nan, which would never time out
+        raise ConfigurationError(
+            f"timeout must be a positive number of seconds up to {MAX_TIMEOUT:g}, or None to wait without a "
+            f"limit, got {timeout!r}"
+        )
     backend = get_backend(planner)
     if plan_file is not None and planner != "file":
         raise ConfigurationError(f"plan_file is only read by planner='file', got planner={planner!r}")
@@ -295,7 +306,27 @@ def _up_solve_raw(
     return result.status, actions, logs
 
 
+_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+
+
+def _die_with_parent() -> None:
+    """Ask Linux to SIGKILL this process when its parent dies (elsewhere: nothing to do)."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+
+
 def _forked(engine: str, problem: Any, timeout: float | None, conn: Any, workdir: str | None = None) -> None:
+    # Killed with the parent: a parent that is SIGKILLed cannot stop the child, and a child of
+    # its own session is not reached by a signal to the parent's process group either.
+    parent = os.getppid()
+    _die_with_parent()
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
     # A session of its own, so that the parent can stop this process and anything it starts at once.
     with contextlib.suppress(OSError):
         os.setsid()

@@ -7,6 +7,7 @@ Accepted format: one ``(action arg ...)`` per line (several per line are fine to
 
 from __future__ import annotations
 
+import math
 import time
 from functools import lru_cache
 from pathlib import Path
@@ -19,7 +20,7 @@ _GRAMMAR = r"""
 start: item*
 ?item: action | COST | COMMENT | STEP | DURATION
 action: "(" NAME NAME* ")"
-COST.2: /;[ \t]*cost[ \t]*=[ \t]*[0-9.eE+-]+[^\n]*/i
+COST.2: /;[ \t]*cost[ \t]*=[^\n]*/i
 COMMENT: /;[^\n]*/
 STEP: /[0-9.]+[ \t]*:/
 DURATION: /\[[0-9.eE+-]*\]/
@@ -69,11 +70,18 @@ def parse_plan_text(text: str, *, path: str = "<plan>") -> tuple[list[tuple[str,
     for item in tree.children:
         if isinstance(item, Token):
             if item.type == "COST":
-                value = item.value.split("=", 1)[1].strip().split()[0]
+                # "; cost = 12 (unit cost)" is what planners write: the first word is the number.
+                words = item.value.split("=", 1)[1].split()
+                value = words[0] if words else ""
                 try:
                     cost = float(value)
                 except ValueError:
-                    raise PlanFileError(f"{path}:{item.line}:{item.column}: cannot read cost {value!r}") from None
+                    cost = math.nan
+                if not math.isfinite(cost) or cost < 0:
+                    raise PlanFileError(
+                        f"{path}:{item.line}:{item.column}: cannot read cost {value!r}: a '; cost = N' line "
+                        "needs a finite number >= 0 (write the comment without '=' if it is not a cost)"
+                    )
             continue
         names = [str(t).lower() for t in item.children]
         actions.append((names[0], tuple(names[1:]), item.meta.line))

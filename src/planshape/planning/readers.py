@@ -115,10 +115,43 @@ def _domain_name_at(path: str, staged: _Staging) -> str:
     return check_domain(path).name
 
 
+#: The largest PDDL file read, in MB, unless the environment variable ``PLANSHAPE_MAX_PDDL_MB`` says
+#: otherwise. A 5 MB problem (95k objects) kept both readers busy for minutes (unified-planning's
+#: object lookup grows with the square of the objects); the largest task of the IPC corpus we test
+#: on is 9 kB, so 1 MB refuses only what would hang, and says how to raise the limit.
+MAX_PDDL_MB = 1.0
+
+
+def max_pddl_bytes() -> int:
+    """The size limit of a PDDL file in bytes: ``PLANSHAPE_MAX_PDDL_MB`` (MB) or :data:`MAX_PDDL_MB`.
+
+    Raises:
+        ConfigurationError: the variable is set but is not a positive number.
+    """
+    raw = os.environ.get("PLANSHAPE_MAX_PDDL_MB")
+    if raw is None or raw.strip() == "":
+        return int(MAX_PDDL_MB * 1e6)
+    try:
+        mb = float(raw)
+    except ValueError:
+        mb = float("nan")
+    if not (mb > 0 and mb != float("inf")):
+        raise ConfigurationError(f"PLANSHAPE_MAX_PDDL_MB must be a positive number of MB, got {raw!r}")
+    return int(mb * 1e6)
+
+
 def _load_paths(domain: str, problem: str, reader: str) -> Task:
+    limit = max_pddl_bytes()
     for path in (domain, problem):
         if not Path(path).is_file():
             raise PDDLError("file not found" + ("" if Path(path).suffix else " (PDDL files end in .pddl)"), path=path)
+        size = Path(path).stat().st_size
+        if size > limit:
+            raise UnsupportedPDDLError(
+                f"the file has {size / 1e6:.1f} MB, more than the limit of {limit / 1e6:g} MB; "
+                "raise it with the environment variable PLANSHAPE_MAX_PDDL_MB (e.g. PLANSHAPE_MAX_PDDL_MB=500)",
+                path=path,
+            )
     domain_name = check_files(domain, problem).name
     try:
         if reader == "up":

@@ -13,6 +13,11 @@ from pathlib import Path
 
 from planshape.errors import PDDLError
 
+#: Deepest nesting of parentheses read. Real PDDL stays far below it (about 10); the readers behind
+#: planshape walk formulas recursively (unified-planning exhausts Python's stack near depth 50)
+#: so a deeper file is refused with its position instead.
+MAX_DEPTH = 40
+
 
 @dataclass
 class Token:
@@ -42,7 +47,8 @@ def parse_sexpr(path: str | Path) -> SList:
     """Read a PDDL file into its top-level s-expression.
 
     Raises:
-        PDDLError: unbalanced parentheses, or text outside the top-level expression.
+        PDDLError: unbalanced parentheses, text outside the top-level expression, or
+            parentheses nested deeper than :data:`MAX_DEPTH`.
     """
     path = str(path)
     try:
@@ -71,6 +77,12 @@ def parse_sexpr(path: str | Path) -> SList:
             if stack:
                 stack[-1].items.append(node)
             stack.append(node)
+            if len(stack) > MAX_DEPTH:
+                raise PDDLError(
+                    f"expressions nest deeper than {MAX_DEPTH} levels here; planshape reads PDDL formulas "
+                    "up to that depth: flatten the formula (e.g. one (and ...) of all its conjuncts)",
+                    path=path, line=line, column=col,
+                )
             i, col = i + 1, col + 1
             continue
         if ch == ")":

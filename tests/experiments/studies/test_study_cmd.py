@@ -72,8 +72,10 @@ def test_unknown_study_lists_the_names(capsys):
 
 
 def test_bad_arguments_and_publish_outside_the_repository(tmp_path, monkeypatch, capsys):
-    assert main(["study", "doorkey", "--quick", "--seeds", "0", "--out", str(tmp_path)]) == 1
-    assert "--seeds must be at least 1, got 0" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:  # a usage error, found when the arguments are parsed
+        main(["study", "doorkey", "--quick", "--seeds", "0", "--out", str(tmp_path)])
+    assert exit_.value.code == 2
+    assert "argument --seeds: expected a whole number >= 1, got '0'" in capsys.readouterr().err
     monkeypatch.chdir(tmp_path)
     assert main(["study", "doorkey", "--quick", "--publish"]) == 1
     assert "run it from the repository root" in capsys.readouterr().err
