@@ -122,7 +122,11 @@ def test_lock_error_names_the_holder(tmp_path):
         pass
 
 
-SLOW = ["reproduce", "--only", "fig7", "--runs", "3", "--episodes", "4000", "--jobs", "2", "--no-progress"]
+# fig7 has 5 shapings: 60 runs of about 0.3 s each, so that a signal sent after the second run
+# arrives long before the last (with 3 runs, a fast machine finished all 15 before the signal).
+SLOW_RUNS = 12
+SLOW_TOTAL = 5 * SLOW_RUNS
+SLOW = ["reproduce", "--only", "fig7", "--runs", str(SLOW_RUNS), "--episodes", "4000", "--jobs", "2", "--no-progress"]
 
 
 def wait_for(pred, timeout: float) -> bool:
@@ -151,13 +155,13 @@ def test_interrupt_keeps_complete_runs_and_restart_finishes(tmp_path, sig):
     err = p.stderr.read().strip().splitlines()
     assert rc == 128 + sig and len(err) == 1 and "interrupted" in err[0], err
     assert not [w for w in workers if w.is_running() and w.status() != psutil.STATUS_ZOMBIE]
-    configs = select_configs(["fig7"], runs=3, episodes=4000)
+    configs = select_configs(["fig7"], runs=SLOW_RUNS, episodes=4000)
     done = complete_count(out, configs)
-    assert 2 <= done < 15
+    assert 2 <= done < SLOW_TOTAL
     assert len(csv_rows(out)) == done == len(npz_files(out))
     mtimes = {f: f.stat().st_mtime_ns for f in npz_files(out)}
     assert main([*SLOW, "--out", str(out)]) == 0
-    assert len(csv_rows(out)) == 15 == complete_count(out, configs)
+    assert len(csv_rows(out)) == SLOW_TOTAL == complete_count(out, configs)
     assert all(f.stat().st_mtime_ns == m for f, m in mtimes.items())
 
 
