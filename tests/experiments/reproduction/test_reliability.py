@@ -129,6 +129,11 @@ SLOW_TOTAL = 5 * SLOW_RUNS
 SLOW = ["reproduce", "--only", "fig7", "--runs", str(SLOW_RUNS), "--episodes", "4000", "--jobs", "2", "--no-progress"]
 
 
+def _default_signals() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def wait_for(pred, timeout: float) -> bool:
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -141,7 +146,10 @@ def wait_for(pred, timeout: float) -> bool:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_interrupt_keeps_complete_runs_and_restart_finishes(tmp_path, sig):
     out = tmp_path / "out"
-    p = subprocess.Popen([*CLI, *SLOW, "--out", str(out)], stderr=subprocess.PIPE, text=True)
+    # As a foreground command gets them: a test runner started in the background (nohup, `&`) passes
+    # SIGINT on as ignored, and Python then keeps ignoring it.
+    p = subprocess.Popen([*CLI, *SLOW, "--out", str(out)], stderr=subprocess.PIPE, text=True,
+                         preexec_fn=_default_signals)
     try:
         assert wait_for(lambda: len(npz_files(out)) >= 2, 120), "no run finished"
         workers = psutil.Process(p.pid).children(recursive=True)
