@@ -7,7 +7,7 @@ import pytest
 from gymnasium.wrappers import TimeLimit
 
 import planshape
-from corridor_env import DOMAIN, PROBLEM, Corridor, corridor_atoms
+from corridor_env import Corridor, corridor_atoms
 from paths import FIG5, FLAGS_DOMAIN, FLAGS_PROBLEM
 from planshape import Abstraction, ConfigurationError, ShapeReward, check_abstraction
 from planshape.envs import flag_maze_abstraction
@@ -16,14 +16,6 @@ from planshape.envs import flag_maze_abstraction
 def _flag_env(abstraction=flag_maze_abstraction, max_steps=200, **kw):
     return planshape.shape_env(gym.make("planshape/FlagMaze-v0", max_episode_steps=max_steps), FLAGS_DOMAIN,
                                FLAGS_PROBLEM, abstraction=abstraction, gamma=0.99, plan_file=FIG5, **kw)
-
-
-@pytest.fixture(scope="module")
-def corridor_task(tmp_path_factory):
-    d = tmp_path_factory.mktemp("corridor")
-    (d / "domain.pddl").write_text(DOMAIN)
-    (d / "problem.pddl").write_text(PROBLEM)
-    return planshape.load_task(d / "domain.pddl", d / "problem.pddl")
 
 
 def test_a_good_abstraction_passes_and_the_report_reads_well():

@@ -6,7 +6,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import planshape
-from corridor_env import DOMAIN, PROBLEM, Corridor, corridor_atoms
+from corridor_env import Corridor, corridor_atoms
 from paths import FIG5, FLAGS_DOMAIN, FLAGS_PROBLEM
 from planshape import (
     POTENTIALS,
@@ -16,7 +16,6 @@ from planshape import (
     ShapeReward,
     StateLimitError,
     build_potential,
-    load_task,
     shape_env,
     solve,
 )
@@ -24,19 +23,6 @@ from planshape.envs import flag_maze_abstraction
 from planshape.potentials import PlanPotential, enumerate_abstract_states
 
 ABS = Abstraction(corridor_atoms, predicates=["in", "has-key"])
-
-
-@pytest.fixture(scope="module")
-def corridor_files(tmp_path_factory):
-    d = tmp_path_factory.mktemp("corridor")
-    (d / "domain.pddl").write_text(DOMAIN)
-    (d / "problem.pddl").write_text(PROBLEM)
-    return d / "domain.pddl", d / "problem.pddl"
-
-
-@pytest.fixture(scope="module")
-def corridor_task(corridor_files):
-    return load_task(*corridor_files)
 
 
 def _optimal_policy(gamma, phi=None):

@@ -8,7 +8,7 @@ import pytest
 from gymnasium.wrappers import TimeLimit
 
 import planshape
-from corridor_env import DOMAIN, PROBLEM, Corridor, corridor_atoms
+from corridor_env import Corridor, corridor_atoms
 from paths import FIG5, FLAGS_DOMAIN, FLAGS_PROBLEM
 from planshape import Abstraction, AbstractionError, ConfigurationError, PlanPotential, ShapeReward, WeightedSum
 from planshape.agents import Sarsa, train
@@ -16,14 +16,6 @@ from planshape.envs import flag_maze_abstraction
 from planshape.potentials import Potential
 
 PREDS = ("robot-in", "taken")
-
-
-@pytest.fixture(scope="module")
-def corridor_task(tmp_path_factory):
-    d = tmp_path_factory.mktemp("corridor")
-    (d / "domain.pddl").write_text(DOMAIN)
-    (d / "problem.pddl").write_text(PROBLEM)
-    return planshape.load_task(d / "domain.pddl", d / "problem.pddl")
 
 
 @pytest.fixture(scope="module")

@@ -84,6 +84,28 @@ def t_interval(
     return lo, hi
 
 
+def first_reach(values: Sequence[float] | np.ndarray, threshold: float, window: int) -> int | None:
+    """The first episode (1-based) after which the mean of the last ``window`` values reaches ``threshold``.
+
+    Means are counted only once ``window`` episodes exist; ``None`` when fewer ran or the
+    mean never reaches the threshold.
+    """
+    x = np.asarray(values, dtype=np.float64)
+    if x.size < window:
+        return None
+    c = np.concatenate([[0.0], np.cumsum(x)])
+    hit = np.flatnonzero((c[window:] - c[:-window]) / window >= threshold)
+    return None if hit.size == 0 else int(hit[0] + window)
+
+
+def format_ci(values: Sequence[float], digits: int = 2) -> str:
+    """``"m ± h"`` (mean and Student-t half-width), ``"m"`` for one value, ``"–"`` for none."""
+    if len(values) == 0:
+        return "–"
+    m, h = mean_ci(values)
+    return f"{m:.{digits}f} ± {h:.{digits}f}" if len(values) > 1 else f"{m:.{digits}f}"
+
+
 def proportion(hits: int, n: int) -> float:
     """``hits / n`` (0 for ``n == 0``)."""
     return hits / n if n else 0.0
@@ -108,6 +130,8 @@ __all__ = [
     "FINAL_WINDOW",
     "final_mean",
     "final_window",
+    "first_reach",
+    "format_ci",
     "mean_ci",
     "proportion",
     "proportion_test",

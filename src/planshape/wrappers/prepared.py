@@ -73,10 +73,10 @@ class PreparedShaping:
     ) -> None:
         if not isinstance(potential, Potential):
             raise ConfigurationError(f"potential must be a planshape Potential, got {potential!r}")
-        _check_gamma(gamma)
+        # The wrapper's own rule, so that prepare_shaping accepts exactly the gammas ShapeReward does.
+        self.gamma = check_gamma(gamma)
         self.potential = potential
         self.abstraction = as_abstraction(abstraction)
-        self.gamma = float(gamma)
         self.task = task
         self.plan = plan
         self.zero_terminal = bool(zero_terminal)
@@ -134,10 +134,6 @@ class PreparedShaping:
 
     def __repr__(self) -> str:
         return f"PreparedShaping({self.potential!r}, gamma={self.gamma:g}, plans_made={self.plans_made})"
-
-
-def _check_gamma(gamma: Any) -> None:
-    check_gamma(gamma)  # the wrapper's own rule, so prepare_shaping accepts exactly the gammas ShapeReward does
 
 
 def prepare_shaping(
@@ -203,7 +199,7 @@ def prepare_shaping(
         PDDLError: bad PDDL (with file, line and column; ``<problem text>`` for text).
         PlanningError: the planner failed (see :func:`planshape.solve`).
     """
-    _check_gamma(gamma)
+    check_gamma(gamma)
     abstraction = as_abstraction(abstraction)
     if plan is not None and plan_file is not None:
         raise ConfigurationError("pass plan= or plan_file=, not both")

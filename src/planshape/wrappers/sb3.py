@@ -33,7 +33,7 @@ from typing import Any
 
 from planshape.errors import ConfigurationError, MissingDependencyError
 from planshape.wrappers import shape_reward as _shape_reward
-from planshape.wrappers.shape_reward import ShapeReward
+from planshape.wrappers.shape_reward import ShapeReward, find_shape_reward
 
 try:
     from stable_baselines3.common.callbacks import BaseCallback
@@ -81,7 +81,7 @@ def shaping_gammas(venv: Any) -> list[float | None]:
         base = base.venv
     envs = getattr(base, "envs", None)
     if isinstance(envs, list) and len(envs) == venv.num_envs:
-        return [_find_shape_reward(env) for env in envs]
+        return [None if (s := find_shape_reward(env)) is None else s.gamma for env in envs]
     shaped = venv.env_is_wrapped(ShapeReward)
     indices = [i for i, s in enumerate(shaped) if s]
     values = venv.get_attr("gamma", indices=indices) if indices else []
@@ -89,17 +89,6 @@ def shaping_gammas(venv: Any) -> list[float | None]:
     for i, value in zip(indices, values):
         out[i] = float(value)
     return out
-
-
-def _find_shape_reward(env: Any) -> float | None:
-    """The gamma of the outermost ShapeReward in a stack of gymnasium wrappers, or ``None``."""
-    seen: set[int] = set()
-    while env is not None and id(env) not in seen:  # an env whose .env is itself must not loop
-        if isinstance(env, ShapeReward):
-            return env.gamma
-        seen.add(id(env))
-        env = getattr(env, "env", None)
-    return None
 
 
 class ShapingLogger(BaseCallback):

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from planshape.experiments.stats import mean_ci, proportion_test
+from planshape.experiments.stats import first_reach, format_ci, mean_ci, proportion_test
 from planshape.experiments.studies.base import Study, StudyJob
 from planshape.fileio import write_atomic, write_text_atomic
 
@@ -115,13 +115,8 @@ def smoothed(arrays: dict[str, np.ndarray], grid: np.ndarray, window: int = WIND
 
 def steps_to_threshold(arrays: dict[str, np.ndarray], threshold: float = THRESHOLD, window: int = WINDOW) -> int | None:
     """The first step at which the smoothed return reaches ``threshold`` (``None`` if never)."""
-    ends, ret = arrays["episode_end"], arrays["env_return"]
-    if ret.size < window:
-        return None
-    c = np.concatenate([[0.0], np.cumsum(ret)])
-    means = (c[window:] - c[:-window]) / window
-    hit = np.flatnonzero(means >= threshold)
-    return None if hit.size == 0 else int(ends[hit[0] + window - 1])
+    episode = first_reach(arrays["env_return"], threshold, window)
+    return None if episode is None else int(arrays["episode_end"][episode - 1])
 
 
 def final_episodes(arrays: dict[str, np.ndarray], budget: int) -> np.ndarray:
@@ -130,10 +125,7 @@ def final_episodes(arrays: dict[str, np.ndarray], budget: int) -> np.ndarray:
 
 
 def _fmt(values: list[float], digits: int = 2) -> str:
-    if not values:
-        return "–"
-    m, h = mean_ci(values)
-    return f"{m:.{digits}f} ± {h:.{digits}f}" if len(values) > 1 else f"{m:.{digits}f}"
+    return format_ci(values, digits)
 
 
 # --------------------------------------------------------------------------------------------

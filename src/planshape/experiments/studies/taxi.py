@@ -32,6 +32,7 @@ from planshape.envs.taxi import (
     taxi_problems,
 )
 from planshape.errors import ConfigurationError
+from planshape.experiments.stats import first_reach
 from planshape.resources import pddl_path
 from planshape.wrappers.prepared import PreparedShaping, prepare_shaping
 
@@ -88,11 +89,8 @@ def episodes_to_threshold(returns: np.ndarray, threshold: float = 0.0, *, window
     if window < 1 or r.shape[-1] < window:
         raise ConfigurationError(f"window must be in [1, {r.shape[-1]}] (the episodes run), got {window!r}")
     flat = r.reshape(-1, r.shape[-1])
-    c = np.cumsum(flat, axis=1)
-    means = (c[:, window - 1:] - np.concatenate([np.zeros((len(flat), 1)), c[:, :-window]], axis=1)) / window
-    hit = means >= threshold
-    first = np.where(hit.any(axis=1), hit.argmax(axis=1) + window, -1).astype(np.int64)
-    return first.reshape(r.shape[:-1])
+    first = [first_reach(row, threshold, window) for row in flat]
+    return np.array([-1 if e is None else e for e in first], dtype=np.int64).reshape(r.shape[:-1])
 
 
 def prepare_taxi(

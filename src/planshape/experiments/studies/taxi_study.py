@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from planshape.experiments.stats import final_mean, mean_ci, proportion_test
+from planshape.experiments.stats import final_mean, first_reach, format_ci, mean_ci, proportion_test
 from planshape.experiments.studies.base import Study, StudyJob
 from planshape.fileio import write_atomic, write_text_atomic
 
@@ -119,20 +119,11 @@ def episodes_to_threshold(returns: np.ndarray, threshold: float = THRESHOLD, win
 
     ``window`` defaults to the Taxi measurement's (:data:`planshape.experiments.studies.taxi.DEFAULT_WINDOW`).
     """
-    window = _window() if window is None else int(window)
-    if returns.size < window:
-        return None
-    c = np.concatenate([[0.0], np.cumsum(returns)])
-    means = (c[window:] - c[:-window]) / window
-    hit = np.flatnonzero(means >= threshold)
-    return None if hit.size == 0 else int(hit[0] + window)
+    return first_reach(returns, threshold, _window() if window is None else int(window))
 
 
 def _fmt(values: list[float], digits: int = 1) -> str:
-    if not values:
-        return "–"
-    m, h = mean_ci(values)
-    return f"{m:.{digits}f} ± {h:.{digits}f}" if len(values) > 1 else f"{m:.{digits}f}"
+    return format_ci(values, digits)
 
 
 def report_taxi(study: Study, jobs: list[StudyJob], results: dict, page_dir: Path, context: dict) -> Path:
