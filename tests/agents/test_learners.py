@@ -172,3 +172,30 @@ def test_bad_arguments() -> None:
         train(Chain(3), Sarsa(3, 2), 0)
     with pytest.raises(ConfigurationError):
         train(Chain(3), Sarsa(3, 2), 3, epsilon_schedule=[0.1, 0.2])
+
+
+def test_q_init_fills_the_table() -> None:
+    for agent in (Sarsa(3, 2, q_init=2.5), DynaQ(3, 2, q_init=-1.0)):
+        assert (agent.q == agent.q_init).all() and agent.q.shape == (3, 2)
+    assert (Sarsa(3, 2).q == 0.0).all()
+
+
+def test_first_tie_break_takes_the_lowest_action_without_a_draw() -> None:
+    row = np.array([0.0, 2.0, 2.0, 1.0])
+    rng = RecordingRng([0.9])
+    assert greedy_action(row, rng, "first") == 1 and rng.used == 0
+    rng = RecordingRng([0.9, 0.9])
+    assert epsilon_greedy(row, 0.5, rng, "first") == 1 and rng.used == 1  # only the exploration test
+    rng = RecordingRng([0.9, 0.9])
+    assert epsilon_greedy(row, 0.5, rng) == 2 and rng.used == 2  # "random": one more draw for the tie
+    agent = Sarsa(2, 4, tie_break="first", rng=np.random.default_rng(0))
+    agent.q[0] = row
+    assert agent.act(0, 0.0) == 1
+
+
+@pytest.mark.parametrize("kwargs", [{"q_init": float("nan")}, {"q_init": "1"}, {"tie_break": "lowest"}])
+def test_learner_options_are_validated(kwargs) -> None:
+    (key, value), = kwargs.items()
+    for cls in (Sarsa, DynaQ):
+        with pytest.raises(ConfigurationError, match=f"{key} must be .*got {value!r}"):
+            cls(2, 2, **kwargs)

@@ -13,7 +13,8 @@ Epsilon-greedy selection in state ``s`` with exploration rate ``eps``:
    (a second draw).
 2. Otherwise the action is greedy. The ``k`` actions whose ``Q[s, a]`` equals the row maximum
    are listed in increasing action order; if ``k > 1`` one is picked with
-   ``ties[int(rng.random() * k)]``, if ``k == 1`` nothing is drawn.
+   ``ties[int(rng.random() * k)]``, if ``k == 1`` nothing is drawn. With ``tie_break="first"``
+   the lowest tied action (``ties[0]``) is taken and nothing is drawn for the tie.
 
 Dyna-Q's planning draws ``int(rng.random() * n_seen)`` per simulated update (see
 :mod:`planshape.agents.dyna_q`). Nothing else consumes randomness.
@@ -24,7 +25,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -38,6 +39,35 @@ DEFAULT_EPS_START = 0.3
 DEFAULT_EPS_END = 0.01
 
 EpsilonSchedule = Callable[[int, int], float] | Sequence[float] | np.ndarray
+
+#: How greedy ties are broken: ``"random"`` (uniform, the default) or ``"first"`` (lowest index).
+TieBreak = Literal["random", "first"]
+TIE_BREAKS: tuple[str, ...] = ("random", "first")
+
+
+def check_tie_break(tie_break: Any) -> TieBreak:
+    """Return ``tie_break`` if it is one of :data:`TIE_BREAKS`.
+
+    Raises:
+        ConfigurationError: any other value.
+    """
+    if not isinstance(tie_break, str) or tie_break not in TIE_BREAKS:
+        raise ConfigurationError(f"tie_break must be 'random' or 'first', got {tie_break!r}")
+    return tie_break  # type: ignore[return-value]
+
+
+def check_q_init(q_init: Any) -> float:
+    """Return ``q_init`` as a float if it is a finite real number.
+
+    Raises:
+        ConfigurationError: a bool, a non-number, NaN or an infinity.
+    """
+    if isinstance(q_init, bool) or not isinstance(q_init, int | float | np.integer | np.floating):
+        raise ConfigurationError(f"q_init must be a finite number, got {q_init!r}")
+    value = float(q_init)
+    if not np.isfinite(value):
+        raise ConfigurationError(f"q_init must be a finite number, got {q_init!r}")
+    return value
 
 
 def linear_epsilon(
@@ -72,20 +102,24 @@ def resolve_schedule(schedule: EpsilonSchedule | None, n_episodes: int) -> np.nd
     return eps
 
 
-def greedy_action(q_row: np.ndarray, rng: np.random.Generator) -> int:
-    """Greedy action for one row of Q, ties broken uniformly (draws only when there is a tie)."""
+def greedy_action(q_row: np.ndarray, rng: np.random.Generator, tie_break: TieBreak = "random") -> int:
+    """Greedy action for one row of Q.
+
+    Ties are broken uniformly with one draw (``tie_break="random"``; nothing is drawn without
+    a tie) or by the lowest action index without a draw (``"first"``).
+    """
     ties = np.flatnonzero(q_row == q_row.max())
     k = len(ties)
-    if k == 1:
+    if k == 1 or tie_break == "first":
         return int(ties[0])
     return int(ties[int(rng.random() * k)])
 
 
-def epsilon_greedy(q_row: np.ndarray, eps: float, rng: np.random.Generator) -> int:
+def epsilon_greedy(q_row: np.ndarray, eps: float, rng: np.random.Generator, tie_break: TieBreak = "random") -> int:
     """Epsilon-greedy action for one row of Q, following the module's random-number contract."""
     if rng.random() < eps:
         return int(rng.random() * len(q_row))
-    return greedy_action(q_row, rng)
+    return greedy_action(q_row, rng, tie_break)
 
 
 def check_rng(rng: np.random.Generator | int | None) -> np.random.Generator:
@@ -112,7 +146,7 @@ class TabularAgent(Protocol):
 
 
 class EpsilonGreedyLearner:
-    """What SARSA and Dyna-Q share: the Q table (initialised to 0) and epsilon-greedy acting.
+    """What SARSA and Dyna-Q share: the Q table and epsilon-greedy acting.
 
     Subclasses implement :meth:`update`, their own learning rule.
 
@@ -122,9 +156,17 @@ class EpsilonGreedyLearner:
         alpha: learning rate.
         gamma: discount factor.
         rng: the generator for every random decision (or a seed).
+        q_init: the value every Q entry starts at (0, the paper's, by default). Under shaping
+            with potential Φ, starting Q at ``c`` acts like shaping with ``Φ + c`` from Q = 0
+            (Wiewiora 2003), so this option probes how much a potential's level matters.
+        tie_break: ``"random"`` (greedy ties broken uniformly with one draw; the default) or
+            ``"first"`` (the lowest tied action, no draw); see the module's random-number contract.
 
     Attributes:
         q: the ``float64[n_states, n_actions]`` action-value table.
+
+    Raises:
+        ConfigurationError: non-positive sizes, a non-finite ``q_init`` or an unknown ``tie_break``.
     """
 
     def __init__(
@@ -134,6 +176,9 @@ class EpsilonGreedyLearner:
         alpha: float = DEFAULT_ALPHA,
         gamma: float = DEFAULT_GAMMA,
         rng: np.random.Generator | int | None = None,
+        *,
+        q_init: float = 0.0,
+        tie_break: TieBreak = "random",
     ) -> None:
         if n_states < 1 or n_actions < 1:
             raise ConfigurationError(f"need n_states >= 1 and n_actions >= 1, got {n_states}, {n_actions}")
@@ -141,8 +186,10 @@ class EpsilonGreedyLearner:
         self.n_actions = int(n_actions)
         self.alpha = float(alpha)
         self.gamma = float(gamma)
+        self.q_init = check_q_init(q_init)
+        self.tie_break: TieBreak = check_tie_break(tie_break)
         self.rng = check_rng(rng)
-        self.q = np.zeros((self.n_states, self.n_actions), dtype=np.float64)
+        self.q = np.full((self.n_states, self.n_actions), self.q_init, dtype=np.float64)
         self.epsilon = 0.0
         self._s = -1
         self._a = -1
@@ -150,7 +197,7 @@ class EpsilonGreedyLearner:
     def act(self, state: int, epsilon: float | None = None) -> int:
         """Epsilon-greedy action in ``state`` (the current episode's epsilon by default)."""
         eps = self.epsilon if epsilon is None else epsilon
-        return epsilon_greedy(self.q[state], eps, self.rng)
+        return epsilon_greedy(self.q[state], eps, self.rng, self.tie_break)
 
     def begin_episode(self, state: int, epsilon: float) -> int:
         """Start an episode in ``state``; return the first action."""

@@ -14,13 +14,17 @@ bootstraps like any other step. The model stores the reward the agent received, 
 shaped reward when shaping is on. Actions are epsilon-greedy and the next action is chosen
 after planning (no action is drawn when the episode ends). Randomness follows the contract
 of :mod:`planshape.agents.common`.
+
+Options: every ``Q(s, a)`` starts at ``q_init`` (0 by default); ``tie_break`` changes only
+how the acting step breaks greedy ties (``"random"``: uniform, one draw; ``"first"``: the
+lowest action index, no draw). The backups and the planning draws are the same for all.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from planshape.agents.common import DEFAULT_ALPHA, DEFAULT_GAMMA, EpsilonGreedyLearner
+from planshape.agents.common import DEFAULT_ALPHA, DEFAULT_GAMMA, EpsilonGreedyLearner, TieBreak
 from planshape.errors import ConfigurationError
 
 #: Simulated updates per real step, calibrated against the paper's no-shaping Dyna-Q result (5.4 flags).
@@ -39,6 +43,10 @@ class DynaQ(EpsilonGreedyLearner):
         gamma: discount factor.
         planning_steps: simulated updates per real step (``n``).
         rng: the generator for every random decision (or a seed).
+        q_init: the value every Q entry starts at (default 0); see
+            :class:`~planshape.agents.EpsilonGreedyLearner`.
+        tie_break: ``"random"`` (default) or ``"first"``, how greedy ties are broken; see
+            :class:`~planshape.agents.EpsilonGreedyLearner`. Planning draws are unaffected.
 
     Attributes:
         q: the ``float64[n_states, n_actions]`` action-value table.
@@ -54,10 +62,13 @@ class DynaQ(EpsilonGreedyLearner):
         gamma: float = DEFAULT_GAMMA,
         planning_steps: int = DEFAULT_PLANNING_STEPS,
         rng: np.random.Generator | int | None = None,
+        *,
+        q_init: float = 0.0,
+        tie_break: TieBreak = "random",
     ) -> None:
         if planning_steps < 0:
             raise ConfigurationError(f"planning_steps must be >= 0, got {planning_steps}")
-        super().__init__(n_states, n_actions, alpha=alpha, gamma=gamma, rng=rng)
+        super().__init__(n_states, n_actions, alpha=alpha, gamma=gamma, rng=rng, q_init=q_init, tie_break=tie_break)
         self.planning_steps = int(planning_steps)
         self.model_reward = np.zeros((self.n_states, self.n_actions), dtype=np.float64)
         self.model_next = np.full((self.n_states, self.n_actions), -1, dtype=np.int64)

@@ -10,6 +10,10 @@ A time-limit truncation is not a terminal state, so it bootstraps from ``Q(s', a
 any other step (``a'`` is drawn, then the episode ends). With reward shaping ``r`` is the
 shaped reward ``r_env + F(s, s')``. Randomness follows the contract of
 :mod:`planshape.agents.common`.
+
+Options: every ``Q(s, a)`` starts at ``q_init`` (0, the paper's, by default), and greedy ties
+are broken uniformly at random (``tie_break="random"``, the default) or by the lowest action
+index (``"first"``, which draws nothing for the tie). The update rule is the same for all.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from planshape.agents.common import EpsilonGreedyLearner
 
 
 class Sarsa(EpsilonGreedyLearner):
-    """Tabular SARSA with epsilon-greedy exploration and Q initialised to 0.
+    """Tabular SARSA with epsilon-greedy exploration and Q initialised to ``q_init`` (default 0).
 
     Args:
         n_states: number of (discrete) states.
@@ -26,6 +30,9 @@ class Sarsa(EpsilonGreedyLearner):
         alpha: learning rate.
         gamma: discount factor.
         rng: the generator for every random decision (or a seed).
+        q_init: the value every Q entry starts at (keyword only); see
+            :class:`~planshape.agents.EpsilonGreedyLearner`.
+        tie_break: ``"random"`` (default) or ``"first"`` (keyword only), how greedy ties are broken.
 
     Attributes:
         q: the ``float64[n_states, n_actions]`` action-value table.

@@ -58,18 +58,20 @@ def _plan_terms(potential):
     return [p for _, p in terms if isinstance(p, PlanPotential) and not p.strict]
 
 
-def _agent(kind, n_states, n_actions, rng):
-    return Sarsa(n_states, n_actions, rng=rng) if kind == "sarsa" else DynaQ(n_states, n_actions, planning_steps=3,
-                                                                            rng=rng)
+def _agent(kind, n_states, n_actions, rng, options):
+    if kind == "sarsa":
+        return Sarsa(n_states, n_actions, rng=rng, **options)
+    return DynaQ(n_states, n_actions, planning_steps=3, rng=rng, **options)
 
 
 def assert_engine_equals_generic(env, potential, kind, episodes, *, task=None, zero_terminal=True, seed=7,
-                                 expect_truncation=True, expect_shaping=True):
+                                 expect_truncation=True, expect_shaping=True, options=None):
     """Train on ``env`` shaped by ``potential`` in Python and in the engine; assert bit-identical results.
 
     ``expect_truncation`` and ``expect_shaping`` assert that some episode hit the step limit and
     that F changed some return, so that those code paths were compared at all; a fast learner
-    (Dyna-Q on a small map) may avoid both, and its caller says so.
+    (Dyna-Q on a small map) may avoid both, and its caller says so. ``options`` are learner
+    options (``q_init``, ``tie_break``) given to both paths.
 
     Returns the engine result and the tabulated shaping, for further checks by the caller.
     """
@@ -81,14 +83,15 @@ def assert_engine_equals_generic(env, potential, kind, episodes, *, task=None, z
         env = ShapeReward(env, potential, GAMMA, abstraction=flag_maze_abstraction, task=task,
                           zero_terminal=zero_terminal, check_atoms=task is not None)
     rng = np.random.default_rng(seed)
-    agent = _agent(kind, base.observation_space.n, base.action_space.n, rng)
+    options = options or {}
+    agent = _agent(kind, base.observation_space.n, base.action_space.n, rng, options)
     ref = train(env, agent, episodes, seed=0)
 
     # tabulate reads only the potential's tables (step_of and static values), not its memory.
     shaping = tabulate(potential, base, GAMMA, zero_terminal=zero_terminal) if potential is not None else None
     world = World.from_env(base, max_episode_steps=max_steps)
     eng_rng = np.random.default_rng(seed)
-    res = run_engine(world, shaping, Learner(kind, planning_steps=3), episodes, eng_rng)
+    res = run_engine(world, shaping, Learner(kind, planning_steps=3, **options), episodes, eng_rng)
 
     np.testing.assert_array_equal(res.steps, ref.steps)
     np.testing.assert_array_equal(res.env_return, ref.env_return)
@@ -130,6 +133,26 @@ def test_engine_equals_generic_path(knowledge, kind, name, zero_terminal):
     env = gym.make("planshape/FlagMaze-v0", max_episode_steps=MAX_STEPS)
     assert_engine_equals_generic(env, _build(name, task, plan), kind, EPISODES, task=task,
                                  zero_terminal=zero_terminal)
+
+
+# Learner options (the level-effect experiment's sensitivity rows): Q started away from 0 and
+# greedy ties broken by the first index; both paths must still agree bit for bit.
+LEARNER_OPTIONS = [{"q_init": 85.0}, {"q_init": -3.0}, {"tie_break": "first"}, {"q_init": 85.0, "tie_break": "first"}]
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("name", ["none", "plan"])
+@pytest.mark.parametrize("options", LEARNER_OPTIONS, ids=lambda o: ",".join(f"{k}={v}" for k, v in o.items()))
+def test_engine_equals_generic_path_with_learner_options(knowledge, kind, name, options):
+    task, plan = knowledge
+    env = gym.make("planshape/FlagMaze-v0", max_episode_steps=MAX_STEPS)
+    # A greedy first-index learner may stay where the plan's Φ is 0, so F may sum to 0: not asserted here.
+    res, shaping = assert_engine_equals_generic(env, _build(name, task, plan), kind, 60, task=task, options=options,
+                                                expect_truncation=False, expect_shaping=False)
+    # The options took effect: the same run with the defaults (engine only; the default path is compared above).
+    world = World.from_env(env.unwrapped, max_episode_steps=MAX_STEPS)
+    default = run_engine(world, shaping, Learner(kind, planning_steps=3), 60, np.random.default_rng(7))
+    assert not np.array_equal(default.q, res.q)
 
 
 # ---------------------------------------------------------------------------------------------- every pair

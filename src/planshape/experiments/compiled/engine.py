@@ -33,9 +33,36 @@ expression, though Fig. 1's bookkeeping for ``s'`` is done first. On truncation 
 ``Phi(s')`` is used.
 
 Learners follow :mod:`planshape.agents.sarsa` and :mod:`planshape.agents.dyna_q`, with the
-random-number contract of :mod:`planshape.agents.common` (all draws via ``rng.random()``;
-numba's ``Generator.random`` gives the same stream as NumPy's and advances the passed
-generator's state).
+random-number contract of :mod:`planshape.agents.common` (every draw is the generator's next
+``random()``, and the passed generator's state advances). For a generator on NumPy's
+``PCG64`` (``np.random.default_rng``'s) the kernel steps a copy of the PCG64 state itself, in
+registers, and writes it back at the end; the stream is NumPy's, draw for draw. Any other bit
+generator is drawn through numba's ``Generator.random``, NumPy's own code.
+``Learner.q_init`` fills a fresh Q table; ``Learner.tie_break="first"`` takes the lowest
+greedy action without a draw (``"random"``, the default, is the contract's uniform
+tie-break). With the defaults every number is what it was before these options.
+
+Dyna-Q's model and the old kernel
+    Until issue 10 the model was three ``[s, a]`` tables (reward, next state, terminal) plus
+    two ``seen`` lists of states and actions; a planning update read ``seen_state[i]``,
+    ``seen_action[i]``, then the three tables at ``[x, y]``. The kernel now keeps one 16-byte
+    record per seen pair (:data:`MODEL_DTYPE`: the pair's flat index into Q, the successor
+    row's flat index or -1 for a terminal step, reward) in first-seen order, and an ``int32``
+    index from pair to record, so an update touches one record and two rows of Q instead of
+    five arrays. The semantics are the old kernel's, unchanged: the same draws
+    (``i = int(rng.random() * n_seen)`` per update, after the real backup and the model write,
+    before the next action), the same pairs in the same order, the same float expressions
+    (``Q[x, y] += alpha * ((r if term else r + gamma * max_b Q[x', b]) - Q[x, y])``, the row
+    maximum a scan in action order), so runs are bit-identical to the old kernel's (checked
+    on 2000-episode runs of both learners, and by the golden numbers in the tests). Speed
+    (Dyna-Q, n = 20, flag maze, CPU time): the old kernel ~350 ns per real step, this one
+    ~120 ns; where it comes from is noted at each kernel. Tried and not kept: a cached row
+    maximum, a pairwise row maximum, drawing a step's n indices into a buffer first.
+
+Truncation
+    ``EngineResult.truncated[e]`` is true when episode ``e`` was cut at ``max_episode_steps``
+    without reaching the goal; an episode that reaches the goal on the last allowed step is
+    terminated, not truncated, though its ``steps`` equal the cap.
 
 Visit recorder (first ``record_episodes`` episodes of a call)
     ``entries[z]`` counts how often abstract state ``z`` was entered: once for the start
@@ -51,14 +78,19 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 from planshape.agents.common import (
     DEFAULT_ALPHA,
     DEFAULT_EPS_END,
     DEFAULT_EPS_START,
     DEFAULT_GAMMA,
+    TieBreak,
+    check_q_init,
     check_rng,
+    check_tie_break,
     epsilon_array,
 )
 from planshape.agents.dyna_q import DEFAULT_PLANNING_STEPS
@@ -248,6 +280,15 @@ class Learner:
         eps_start: exploration rate of the first episode.
         eps_end: exploration rate of the last episode.
         planning_steps: Dyna-Q's simulated updates per real step (ignored by SARSA).
+        q_init: the value every Q entry starts at (0 in the paper). With shaping, starting Q at
+            ``c`` is like adding a constant ``c`` to every state's potential (Wiewiora 2003).
+        tie_break: greedy ties: ``"random"`` (uniform, one draw when ``k > 1`` actions tie; the
+            paper's reading and the default) or ``"first"`` (the lowest action index, no draw).
+            See :mod:`planshape.agents.common` for the random-number contract.
+
+    Raises:
+        ConfigurationError: an unknown kind or tie-break, a negative ``planning_steps`` or a
+            non-finite ``q_init``.
     """
 
     kind: LearnerKind = "sarsa"
@@ -256,12 +297,24 @@ class Learner:
     eps_start: float = DEFAULT_EPS_START
     eps_end: float = DEFAULT_EPS_END
     planning_steps: int = DEFAULT_PLANNING_STEPS
+    q_init: float = 0.0
+    tie_break: TieBreak = "random"
 
     def __post_init__(self) -> None:
         if self.kind not in ("sarsa", "dyna_q"):
             raise ConfigurationError(f"learner kind must be 'sarsa' or 'dyna_q', got {self.kind!r}")
         if self.planning_steps < 0:
             raise ConfigurationError(f"planning_steps must be >= 0, got {self.planning_steps}")
+        object.__setattr__(self, "q_init", check_q_init(self.q_init))
+        object.__setattr__(self, "tie_break", check_tie_break(self.tie_break))
+
+
+#: One entry of Dyna-Q's compact model (16 bytes, one per seen pair, in first-seen order):
+#: ``pair = s * n_actions + a`` (the pair's flat index into Q), ``next`` the flat index of the
+#: successor's first Q entry, ``s' * n_actions`` (-1 when the step terminated), and ``reward``
+#: the reward the agent received. Flat indices, not ``(s, a)``, so that a planning update reads
+#: Q without decoding or multiplying.
+MODEL_DTYPE = np.dtype([("pair", np.int32), ("next", np.int32), ("reward", np.float64)], align=True)
 
 
 @dataclass
@@ -270,31 +323,62 @@ class EngineState:
 
     Pass it back to :func:`run_engine` to continue a run in chunks (e.g. for progress
     reports); the rng must then also be the same, advanced generator.
+
+    Attributes:
+        q: ``float64[n_states, n_actions]``, C-contiguous, the Q table.
+        max_table: ``float64[n_abstract]``, Fig. 1's ``Max``.
+        model: :data:`MODEL_DTYPE` ``[n_states * n_actions]``; ``model[:n_seen]`` is Dyna-Q's model,
+            entry ``i`` for the ``i``-th pair experienced (empty for SARSA).
+        model_index: ``int32[n_states * n_actions]``, the model entry of pair ``s * n_actions + a``,
+            -1 while the pair has not been experienced (empty for SARSA).
+        n_seen: number of experienced pairs.
     """
 
     q: np.ndarray
     max_table: np.ndarray
-    model_reward: np.ndarray
-    model_next: np.ndarray
-    model_terminal: np.ndarray
-    seen_state: np.ndarray
-    seen_action: np.ndarray
+    model: np.ndarray
+    model_index: np.ndarray
     n_seen: int = 0
 
     @classmethod
-    def fresh(cls, world: World, with_model: bool) -> EngineState:
-        """Zero Q and Max; an empty model (allocated only if ``with_model``)."""
+    def fresh(cls, world: World, with_model: bool, q_init: float = 0.0) -> EngineState:
+        """Q filled with ``q_init``, Max with 0; an empty model (allocated only if ``with_model``).
+
+        Raises:
+            ConfigurationError: ``q_init`` is not finite, or the model would not fit its int32 indices.
+        """
         ns, na = world.n_states, world.n_actions
-        m = (ns, na) if with_model else (0, 0)
+        q_init = check_q_init(q_init)
+        slots = ns * na if with_model else 0
+        if slots > 2**31:
+            raise ConfigurationError(
+                f"Dyna-Q's model indexes state-action pairs with int32; this world has {slots} "
+                f"({ns} states x {na} actions), at most 2**31: use a smaller world"
+            )
         return cls(
-            q=np.zeros((ns, na), dtype=np.float64),
+            q=np.full((ns, na), q_init, dtype=np.float64),
             max_table=np.zeros(world.n_abstract, dtype=np.float64),
-            model_reward=np.zeros(m, dtype=np.float64),
-            model_next=np.full(m, -1, dtype=np.int64),
-            model_terminal=np.zeros(m, dtype=np.bool_),
-            seen_state=np.zeros(m[0] * m[1], dtype=np.int64),
-            seen_action=np.zeros(m[0] * m[1], dtype=np.int64),
+            model=np.zeros(slots, dtype=MODEL_DTYPE),
+            model_index=np.full(slots, -1, dtype=np.int32),
         )
+
+    def model_arrays(self, n_actions: int) -> dict[str, np.ndarray]:
+        """The model of the seen pairs as plain arrays, in first-seen order.
+
+        Returns ``{"state", "action", "next", "reward", "terminal"}``, each of length ``n_seen``
+        (``next`` is the successor state, -1 for a terminal step).
+        """
+        m = self.model[: self.n_seen]
+        pair = m["pair"].astype(np.int64)
+        nxt = m["next"].astype(np.int64)
+        terminal = nxt < 0
+        return {
+            "state": pair // n_actions,
+            "action": pair % n_actions,
+            "next": np.where(terminal, -1, nxt // n_actions),
+            "reward": m["reward"].copy(),
+            "terminal": terminal,
+        }
 
 
 @dataclass(frozen=True)
@@ -333,6 +417,10 @@ class EngineResult:
         shaped_return: ``float64[E]``, the return the agent received.
         flags: ``int32[E]``, flags taken at episode end.
         steps: ``int64[E]``, steps per episode.
+        truncated: ``bool[E]``, the episode was cut at ``world.max_episode_steps`` (planshape's
+            safeguard, not the paper's) without reaching the goal. An episode that reaches the
+            goal on exactly the last allowed step has ``steps == max_episode_steps`` but is not
+            truncated, so count cut episodes with this array, not from ``steps``.
         state: final :class:`EngineState` (``state.q`` is the Q table).
         visits: the :class:`VisitRecord`, or ``None`` if not requested.
     """
@@ -341,6 +429,7 @@ class EngineResult:
     shaped_return: np.ndarray
     flags: np.ndarray
     steps: np.ndarray
+    truncated: np.ndarray
     state: EngineState
     visits: VisitRecord | None = field(default=None)
 
@@ -355,56 +444,207 @@ class EngineResult:
 # --------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, nogil=True)
-def _select(q, s, eps, rng, ties):  # pragma: no cover - compiled
-    # Same draw order as planshape.agents.common.epsilon_greedy.
-    n_actions = q.shape[1]
-    if rng.random() < eps:
-        return int(rng.random() * n_actions)
-    best = q[s, 0]
+# Numba adds a negative-index wrap-around to every array access with a signed index; an
+# unsigned one skips it. Every index below is known to be >= 0 and is cast with _ix at the
+# access (the arithmetic stays in int64: uint64 mixed with int64 would promote to float64).
+# Q and next_cell are used flat (s * n_actions + a) for the same reason. In a microbenchmark of
+# the planning update (CPU time, flag-maze model): 7.2 ns, 5.7 with flat indices, 5.2 unsigned.
+_ix = np.uint64
+
+# The helpers the kernel calls every step are compiled without numba's reference counting
+# (_nrt=False; they allocate nothing): with it, every call increfs and decrefs each array
+# argument, atomic operations that cost 24 ns of a 162 ns Dyna-Q step (n = 20) and 20 ns of
+# a 43 ns SARSA step. numba rejects unknown options, so a numba without _nrt fails at import.
+_hot = njit(cache=True, nogil=True, _nrt=False)
+
+# NumPy's PCG64, inlined. numba's Generator.random() calls NumPy's C next_double through a
+# pointer, with the 128-bit state in memory: ~1 ns more per draw than the same arithmetic kept
+# in registers, and Dyna-Q draws 21+ times per step (138 -> 119 ns a step, n = 20). When the
+# generator's bit generator is exactly np.random.PCG64 (default_rng's), run_engine copies its
+# state into ``pcg`` (uint64[4]: state high, low, increment high, low), the kernel steps it as
+# NumPy does, and run_engine writes the state back, so the stream and the generator's final
+# state are NumPy's own (tests/experiments/compiled/test_engine.py compares them draw by
+# draw). Any other bit generator gets an empty ``pcg`` and the kernel calls rng.random().
+_PCG_MULT = 0x2360ED051FC65DA44385DF649FCCF645  # PCG_DEFAULT_MULTIPLIER_128 of numpy/random/src/pcg64
+
+
+@intrinsic
+def _pcg_step(typingctx, hi, lo, inc_hi, inc_lo):  # pragma: no cover - compiled
+    # state = state * MULT + inc (mod 2**128) on the two 64-bit halves; numba has no 128-bit int.
+    sig = types.UniTuple(types.uint64, 2)(types.uint64, types.uint64, types.uint64, types.uint64)
+
+    def codegen(context, builder, signature, args):
+        i128 = ir.IntType(128)
+        i64 = ir.IntType(64)
+
+        def join(high, low):
+            return builder.or_(builder.shl(builder.zext(high, i128), ir.Constant(i128, 64)), builder.zext(low, i128))
+
+        state = builder.add(builder.mul(join(args[0], args[1]), ir.Constant(i128, _PCG_MULT)), join(args[2], args[3]))
+        new_hi = builder.trunc(builder.lshr(state, ir.Constant(i128, 64)), i64)
+        new_lo = builder.trunc(state, i64)
+        return context.make_tuple(builder, signature.return_type, (new_hi, new_lo))
+
+    return sig, codegen
+
+
+@njit(inline="always")
+def _pcg_double(hi, lo, inc_hi, inc_lo):  # pragma: no cover - compiled
+    # NumPy's pcg64_next_double: step, XSL-RR output of the new state, top 53 bits / 2**53.
+    hi, lo = _pcg_step(hi, lo, inc_hi, inc_lo)
+    x = hi ^ lo
+    rot = hi >> np.uint64(58)
+    out = (x >> rot) | (x << ((np.uint64(64) - rot) & np.uint64(63)))
+    return np.float64(out >> np.uint64(11)) * (1.0 / 9007199254740992.0), hi, lo
+
+
+@njit(inline="always")
+def _random(rng, pcg):  # pragma: no cover - compiled
+    # rng.random(), through the inlined PCG64 when run_engine handed over its state in pcg.
+    # (Passing rng=None instead, so that numba drops the untaken branch at compile time, was
+    # within +-4 %, the spread between two copies of identical code: not kept.)
+    if pcg.shape[0] == 0:
+        return rng.random()
+    u, hi, lo = _pcg_double(pcg[0], pcg[1], pcg[2], pcg[3])
+    pcg[0] = hi
+    pcg[1] = lo
+    return u
+
+
+def _pcg_state(rng: np.random.Generator) -> np.ndarray:
+    """The kernel's copy of ``rng``'s PCG64 state (see ``_PCG_MULT``), empty for other bit generators."""
+    bg = rng.bit_generator
+    if type(bg) is not np.random.PCG64:
+        return np.empty(0, dtype=np.uint64)
+    st = bg.state["state"]
+    m = (1 << 64) - 1
+    return np.array([st["state"] >> 64, st["state"] & m, st["inc"] >> 64, st["inc"] & m], dtype=np.uint64)
+
+
+def _pcg_write_back(rng: np.random.Generator, pcg: np.ndarray) -> None:
+    # Advance rng to where the kernel's draws left it (has_uint32/uinteger are untouched by doubles).
+    if pcg.size:
+        full = rng.bit_generator.state
+        full["state"]["state"] = (int(pcg[0]) << 64) | int(pcg[1])
+        rng.bit_generator.state = full
+
+
+@_hot
+def _select(q, b, n_actions, eps, rng, pcg, ties):  # pragma: no cover - compiled
+    # Same draw order as planshape.agents.common.epsilon_greedy (tie_break="random").
+    # q is the flat Q table, b = s * n_actions the row's first index.
+    if _random(rng, pcg) < eps:
+        return int(_random(rng, pcg) * n_actions)
+    best = q[_ix(b)]
     k = 1
     ties[0] = 0
     for a in range(1, n_actions):
-        v = q[s, a]
+        v = q[_ix(b + a)]
         if v > best:
             best = v
             k = 1
             ties[0] = a
         elif v == best:
-            ties[k] = a
+            ties[_ix(k)] = a
             k += 1
     if k == 1:
         return ties[0]
-    return ties[int(rng.random() * k)]
+    return ties[_ix(int(_random(rng, pcg) * k))]
 
 
-@njit(cache=True, nogil=True)
+@_hot
+def _select_first(q, b, n_actions, eps, rng, pcg):  # pragma: no cover - compiled
+    # tie_break="first": the lowest greedy action, no draw for the tie. A separate function
+    # rather than a flag inside _select: the flag cost that hot function ~30 ns per call.
+    if _random(rng, pcg) < eps:
+        return int(_random(rng, pcg) * n_actions)
+    best = q[_ix(b)]
+    first = 0
+    for a in range(1, n_actions):
+        v = q[_ix(b + a)]
+        if v > best:
+            best = v
+            first = a
+    return first
+
+
+@_hot
 def _potential(z, last, plan_step, plan_weight, strict, use_plan, static_phi, max_table):  # pragma: no cover
     # Fig. 1; returns (Phi, new last). max_table is updated in place.
     value = 0.0
     if use_plan:
-        st = plan_step[z]
+        st = plan_step[_ix(z)]
         if st >= 0:
             last = float(st)
             value = last
         elif not strict:
-            m = max_table[z]
+            m = max_table[_ix(z)]
             if last > m:
-                max_table[z] = last
+                max_table[_ix(z)] = last
                 value = last
             else:
                 last = m
                 value = m
-    return plan_weight * value + static_phi[z], last
+    return plan_weight * value + static_phi[_ix(z)], last
 
 
-@njit(cache=True, nogil=True)
-def _max_row(q, s):  # pragma: no cover - compiled
-    best = q[s, 0]
-    for a in range(1, q.shape[1]):
-        if q[s, a] > best:
-            best = q[s, a]
+@_hot
+def _max_row(q, b, n_actions):  # pragma: no cover - compiled
+    # max_a q[b + a], scanned in action order (the first maximal value wins, as before).
+    best = q[_ix(b)]
+    for a in range(1, n_actions):
+        v = q[_ix(b + a)]
+        best = v if v > best else best
     return best
+
+
+@njit(inline="always")
+def _plan_update(q, model, i, alpha, gamma, n_actions):  # pragma: no cover - compiled
+    # One simulated update from model entry i, the old kernel's float expressions.
+    e = model[_ix(i)]
+    p = _ix(e.pair)
+    x2 = e.next
+    tr = e.reward if x2 < 0 else e.reward + gamma * _max_row(q, x2, n_actions)
+    q[p] += alpha * (tr - q[p])
+
+
+@_hot
+def _planning(q, model, n_seen, rng, pcg, steps, alpha, gamma, n_actions):  # pragma: no cover - compiled
+    # Dyna-Q's simulated updates, one draw each (i = int(u * n_seen)). A function of its own
+    # (not inlined into the kernel): the loop's values then stay in registers. With the PCG64
+    # state in locals for the whole loop, not in pcg between draws.
+    if pcg.shape[0] == 0:
+        for _ in range(steps):
+            _plan_update(q, model, int(rng.random() * n_seen), alpha, gamma, n_actions)
+        return
+    hi = pcg[0]
+    lo = pcg[1]
+    inc_hi = pcg[2]
+    inc_lo = pcg[3]
+    for _ in range(steps):
+        u, hi, lo = _pcg_double(hi, lo, inc_hi, inc_lo)
+        _plan_update(q, model, int(u * n_seen), alpha, gamma, n_actions)
+    pcg[0] = hi
+    pcg[1] = lo
+
+
+@_hot
+def _planning8(q, model, n_seen, rng, pcg, steps, alpha, gamma):  # pragma: no cover - compiled
+    # _planning for 8 actions (the flag maze): with the count a constant the row maximum is
+    # unrolled. These two functions took a Dyna-Q step (n = 20) from 182 to 162 ns.
+    if pcg.shape[0] == 0:
+        for _ in range(steps):
+            _plan_update(q, model, int(rng.random() * n_seen), alpha, gamma, 8)
+        return
+    hi = pcg[0]
+    lo = pcg[1]
+    inc_hi = pcg[2]
+    inc_lo = pcg[3]
+    for _ in range(steps):
+        u, hi, lo = _pcg_double(hi, lo, inc_hi, inc_lo)
+        _plan_update(q, model, int(u * n_seen), alpha, gamma, 8)
+    pcg[0] = hi
+    pcg[1] = lo
 
 
 @njit(cache=True, nogil=True)
@@ -428,26 +668,27 @@ def _run_kernel(
     gamma,
     epsilons,
     planning_steps,
+    tie_random,
     rng,
+    pcg,
     record_episodes,
+    n_actions,
     q,
     max_table,
-    model_r,
-    model_next,
-    model_term,
-    seen_s,
-    seen_a,
+    model,
+    model_index,
     n_seen,
     env_ret,
     shaped_ret,
     flags_out,
     steps_out,
+    truncated_out,
     entries,
     visited_s,
     visited_z,
 ):  # pragma: no cover - compiled
+    # next_cell and q are flat (cell * n_actions + a, s * n_actions + a).
     n_episodes = epsilons.shape[0]
-    n_actions = q.shape[1]
     ties = np.empty(n_actions, dtype=np.int64)
     n_masks = 1 << n_flags
     popcount = np.zeros(n_masks, dtype=np.int64)
@@ -459,30 +700,36 @@ def _run_kernel(
         record = ep < record_episodes
         cell = start_cell
         mask = 0
-        f = flag_of_cell[cell]
+        f = flag_of_cell[_ix(cell)]
         if f >= 0:
             mask |= 1 << f
         s = (cell << n_flags) | mask
-        z = (area_of_cell[cell] << n_flags) | mask
+        z = (area_of_cell[_ix(cell)] << n_flags) | mask
         phi, last = _potential(z, 0.0, plan_step, plan_weight, strict, use_plan, static_phi, max_table)
         if record:
-            entries[z] += 1
-            visited_s[s] = True
-            visited_z[z] = True
-        a = _select(q, s, eps, rng, ties)
+            entries[_ix(z)] += 1
+            visited_s[_ix(s)] = True
+            visited_z[_ix(z)] = True
+        b = s * n_actions
+        if tie_random:
+            a = _select(q, b, n_actions, eps, rng, pcg, ties)
+        else:
+            a = _select_first(q, b, n_actions, eps, rng, pcg)
         g_env = 0.0
         g_shaped = 0.0
         t = 0
+        terminated = False
         while True:
-            cell = next_cell[cell, a]
-            f = flag_of_cell[cell]
+            cell = next_cell[_ix(cell * n_actions + a)]
+            f = flag_of_cell[_ix(cell)]
             if f >= 0:
                 mask |= 1 << f
             s2 = (cell << n_flags) | mask
-            z2 = (area_of_cell[cell] << n_flags) | mask
+            z2 = (area_of_cell[_ix(cell)] << n_flags) | mask
+            b2 = s2 * n_actions
             t += 1
             terminated = cell == goal_cell
-            r_env = FLAG_REWARD * popcount[mask] if terminated else 0.0
+            r_env = FLAG_REWARD * popcount[_ix(mask)] if terminated else 0.0
             phi2, last = _potential(z2, last, plan_step, plan_weight, strict, use_plan, static_phi, max_table)
             phi_f = 0.0 if (terminated and zero_terminal) else phi2
             r = r_env + (shaping_gamma * phi_f - phi)
@@ -490,46 +737,54 @@ def _run_kernel(
             g_shaped += r
             if record:
                 if z2 != z:
-                    entries[z2] += 1
-                visited_s[s2] = True
-                visited_z[z2] = True
+                    entries[_ix(z2)] += 1
+                visited_s[_ix(s2)] = True
+                visited_z[_ix(z2)] = True
             truncated = t >= max_steps
+            sa = _ix(b + a)
             if dyna:
-                target = r if terminated else r + gamma * _max_row(q, s2)
-                q[s, a] += alpha * (target - q[s, a])
-                if model_next[s, a] < 0:
-                    seen_s[n_seen] = s
-                    seen_a[n_seen] = a
+                target = r if terminated else r + gamma * _max_row(q, b2, n_actions)
+                q[sa] += alpha * (target - q[sa])
+                i = model_index[sa]
+                if i < 0:
+                    i = n_seen
+                    model_index[sa] = i
+                    model[_ix(i)].pair = b + a
                     n_seen += 1
-                model_r[s, a] = r
-                model_next[s, a] = s2
-                model_term[s, a] = terminated
-                for _ in range(planning_steps):
-                    i = int(rng.random() * n_seen)
-                    x = seen_s[i]
-                    y = seen_a[i]
-                    x2 = model_next[x, y]
-                    tr = model_r[x, y] if model_term[x, y] else model_r[x, y] + gamma * _max_row(q, x2)
-                    q[x, y] += alpha * (tr - q[x, y])
+                entry = model[_ix(i)]
+                entry.next = -1 if terminated else b2
+                entry.reward = r
+                if n_actions == 8:
+                    _planning8(q, model, n_seen, rng, pcg, planning_steps, alpha, gamma)
+                else:
+                    _planning(q, model, n_seen, rng, pcg, planning_steps, alpha, gamma, n_actions)
                 if terminated or truncated:
                     break
-                a = _select(q, s2, eps, rng, ties)
+                if tie_random:
+                    a = _select(q, b2, n_actions, eps, rng, pcg, ties)
+                else:
+                    a = _select_first(q, b2, n_actions, eps, rng, pcg)
             else:
                 if terminated:
-                    q[s, a] += alpha * (r - q[s, a])
+                    q[sa] += alpha * (r - q[sa])
                     break
-                a2 = _select(q, s2, eps, rng, ties)
-                q[s, a] += alpha * (r + gamma * q[s2, a2] - q[s, a])
+                if tie_random:
+                    a2 = _select(q, b2, n_actions, eps, rng, pcg, ties)
+                else:
+                    a2 = _select_first(q, b2, n_actions, eps, rng, pcg)
+                q[sa] += alpha * (r + gamma * q[_ix(b2 + a2)] - q[sa])
                 if truncated:
                     break
                 a = a2
             s = s2
+            b = b2
             z = z2
             phi = phi2
         env_ret[ep] = g_env
         shaped_ret[ep] = g_shaped
-        flags_out[ep] = popcount[mask]
+        flags_out[ep] = popcount[_ix(mask)]
         steps_out[ep] = t
+        truncated_out[ep] = not terminated
     return n_seen
 
 
@@ -561,7 +816,8 @@ def run_engine(
         rng: a :class:`numpy.random.Generator` (its state advances, as in the generic path)
             or a seed.
         record_episodes: record visits during the first this-many episodes of this call.
-        state: carry-over learner state from a previous call; ``None`` starts fresh.
+        state: carry-over learner state from a previous call; ``None`` starts fresh (Q at
+            ``learner.q_init``). A carried-over Q keeps its values; ``q_init`` only fills a fresh one.
 
     Returns:
         An :class:`EngineResult`.
@@ -579,24 +835,32 @@ def run_engine(
     plan, static, use_plan = shaping.tables(world.n_abstract)
     dyna = learner.kind == "dyna_q"
     if state is None:
-        state = EngineState.fresh(world, with_model=dyna)
+        state = EngineState.fresh(world, with_model=dyna, q_init=learner.q_init)
     elif state.q.shape != (world.n_states, world.n_actions) or state.max_table.shape != (world.n_abstract,):
         raise ConfigurationError("the carried-over EngineState does not fit this world")
-    if dyna and state.model_next.shape != state.q.shape:
+    if dyna and state.model_index.shape != (world.n_states * world.n_actions,):
         raise ConfigurationError("Dyna-Q needs an EngineState with a model (EngineState.fresh(world, True))")
+    if state.q.dtype != np.float64 or not state.q.flags.c_contiguous:
+        # The kernel works on a flat view of Q: a copy would leave state.q unchanged.
+        raise ConfigurationError(
+            f"EngineState.q must be a C-contiguous float64 array, got dtype {state.q.dtype}, "
+            f"C-contiguous={state.q.flags.c_contiguous}: pass np.ascontiguousarray(q, dtype=np.float64)"
+        )
     n = epsilons.size
     env_ret = np.zeros(n, dtype=np.float64)
     shaped_ret = np.zeros(n, dtype=np.float64)
     flags = np.zeros(n, dtype=np.int32)
     steps = np.zeros(n, dtype=np.int64)
+    truncated = np.zeros(n, dtype=np.bool_)
     rec = max(0, int(record_episodes))
     entries = np.zeros(world.n_abstract if rec else 0, dtype=np.int64)
     visited_s = np.zeros(world.n_states if rec else 0, dtype=np.bool_)
     visited_z = np.zeros(world.n_abstract if rec else 0, dtype=np.bool_)
+    pcg = _pcg_state(rng)
     state.n_seen = int(
         _run_kernel(
             dyna,
-            world.next_cell,
+            world.next_cell.reshape(-1),
             world.flag_of_cell,
             world.area_of_cell,
             np.int64(world.start_cell),
@@ -614,32 +878,40 @@ def run_engine(
             float(learner.gamma),
             epsilons,
             np.int64(learner.planning_steps if dyna else 0),
+            learner.tie_break == "random",
             rng,
+            pcg,
             np.int64(rec),
-            state.q,
+            np.int64(world.n_actions),
+            state.q.reshape(-1),
             state.max_table,
-            state.model_reward,
-            state.model_next,
-            state.model_terminal,
-            state.seen_state,
-            state.seen_action,
+            state.model,
+            state.model_index,
             np.int64(state.n_seen),
             env_ret,
             shaped_ret,
             flags,
             steps,
+            truncated,
             entries,
             visited_s,
             visited_z,
         )
     )
+    _pcg_write_back(rng, pcg)
     visits = None
     if rec:
         visits = VisitRecord(
             episodes=min(rec, n), entries=entries, visited_states=visited_s, visited_abstract=visited_z
         )
     return EngineResult(
-        env_return=env_ret, shaped_return=shaped_ret, flags=flags, steps=steps, state=state, visits=visits
+        env_return=env_ret,
+        shaped_return=shaped_ret,
+        flags=flags,
+        steps=steps,
+        truncated=truncated,
+        state=state,
+        visits=visits,
     )
 
 
