@@ -85,7 +85,8 @@ def reachable_low_level_abstractions(env):
 
 
 def test_pairs_table():
-    assert list(PAIRS) == ["correct", "plan-too-long", "impossible-transition", "missing-goal", "wrong-sequence"]
+    assert list(PAIRS) == ["correct", "correct-alt1", "correct-alt2", "plan-too-long", "impossible-transition",
+                           "missing-goal", "wrong-sequence"]
     assert get_pair("correct") == Pair(
         name="correct",
         map_name="correct",
@@ -97,7 +98,8 @@ def test_pairs_table():
     )
     assert get_pair("impossible-transition").map_name == "correct"
     assert get_pair("wrong-sequence").env_id == "planshape/FlagMaze-WrongSequence-v0"
-    with pytest.raises(ConfigurationError, match="'nope'.*correct, plan-too-long"):
+    assert get_pair("correct-alt2").env_id == "planshape/FlagMaze-Alt2-v0"
+    with pytest.raises(ConfigurationError, match="'nope'.*correct, correct-alt1, correct-alt2, plan-too-long"):
         get_pair("nope")
     with pytest.raises(AttributeError):
         get_pair("correct").name = "x"
@@ -133,6 +135,8 @@ def test_missing_goal_problem(up_env):
     ("name", "world_extra", "knowledge_extra"),
     [
         ("correct", set(), set()),
+        ("correct-alt1", set(), set()),
+        ("correct-alt2", set(), set()),
         ("plan-too-long", {("roomb", "roome"), ("roome", "roomb")}, set()),
         ("impossible-transition", set(), {("roomb", "roome"), ("roome", "roomb")}),
         ("missing-goal", set(), set()),
@@ -169,11 +173,13 @@ def test_low_level_abstractions_within_abstract_space_independent(up_env):
     assert len(low) == 448  # every abstract state is realised in the maze
 
 
-def test_low_level_abstractions_within_enumerated_abstract_space():
-    """Against the enumeration the abstract-MDP potentials use."""
-    pair = get_pair("correct")
+@pytest.mark.parametrize("name", ["correct", "correct-alt1", "correct-alt2"])
+def test_low_level_abstractions_within_enumerated_abstract_space(name):
+    """Against the enumeration the abstract-MDP potentials use (the other reconstructions realise all of it too)."""
+    pair = get_pair(name)
     task = load_task(pddl_path(pair.domain), pddl_path(pair.problem))
     states = {frozenset(s) for s in enumerate_abstract_states(task, predicates=flag_maze_abstraction.predicates)}
     assert len(states) == 448
     low = reachable_low_level_abstractions(FlagMazeEnv(map_name=pair.map_name))
     assert low <= states
+    assert low == states

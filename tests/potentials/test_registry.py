@@ -17,6 +17,7 @@ EXPECTED_OPTIONS = {
     "goal-count": {"count_predicates"},
     "composed": {"count_predicates", "step_values"},
     "mdp-return": {"end_atoms", "count_predicates", "reward_per_atom", "mdp_gamma", "max_states", "space"},
+    "mdp-vi": {"vi_reward", "vi_gamma", "relative", "max_states", "space"},
 }
 
 

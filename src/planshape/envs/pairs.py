@@ -1,5 +1,9 @@
 """The experiments' pairs of world (a maze map) and knowledge (PDDL), Section VII of the paper.
 
+``correct-alt1`` and ``correct-alt2`` are not the paper's: they are other reconstructions of
+its Fig. 2 (which the paper only describes) with the knowledge of ``correct``, to measure how
+much the results depend on where the doors sit.
+
 This is the one place that names them; the gymnasium ids are registered from here.
 """
 
@@ -46,6 +50,24 @@ PAIRS: dict[str, Pair] = {
             plan_file="flags/plans/fig5.plan",
             env_id="planshape/FlagMaze-v0",
             description="The maze of Fig. 2 with correct knowledge and the optimal plan of Fig. 5.",
+        ),
+        Pair(
+            name="correct-alt1",
+            map_name="correct-alt1",
+            domain=_DOMAIN,
+            problem="flags/problem.pddl",
+            plan_file="flags/plans/fig5.plan",
+            env_id="planshape/FlagMaze-Alt1-v0",
+            description="Another reconstruction of Fig. 2: correct with its doors moved along their walls.",
+        ),
+        Pair(
+            name="correct-alt2",
+            map_name="correct-alt2",
+            domain=_DOMAIN,
+            problem="flags/problem.pddl",
+            plan_file="flags/plans/fig5.plan",
+            env_id="planshape/FlagMaze-Alt2-v0",
+            description="A third reconstruction of Fig. 2: correct with its doors moved along their walls.",
         ),
         Pair(
             name="plan-too-long",

@@ -11,6 +11,7 @@ the start of an episode; ``reset_memory()`` forgets what is kept across episodes
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Mapping
 from numbers import Real
@@ -175,3 +176,56 @@ class WeightedSum(Potential):
 
     def __repr__(self) -> str:
         return " + ".join(f"{w:g}*{p!r}" for w, p in self.terms)
+
+
+class ConstantPotential(Potential):
+    """Φ(z) = c for every z: a level with no information (static, reads no predicate).
+
+    Its shaping term is F = γc − c = −(1 − γ)c on every non-terminal step: the level matters
+    only through that constant and through the Q values it is compared with (see
+    :class:`OffsetPotential`).
+    """
+
+    name = "constant"
+
+    def __init__(self, value: float) -> None:
+        if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(float(value)):
+            raise ConfigurationError(f"a constant potential needs a finite number, got {value!r}")
+        self.value = float(value)
+        self.predicates = frozenset()
+
+    def __call__(self, z: frozenset[str]) -> float:
+        """The constant."""
+        return self.value
+
+    def __repr__(self) -> str:
+        return f"ConstantPotential({self.value:g})"
+
+
+class OffsetPotential(WeightedSum):
+    """Φ'(z) = Φ(z) + c: a potential moved up (or down) by a constant level c.
+
+    A weighted sum of the base potential (weight 1) and a :class:`ConstantPotential`, so the
+    base keeps its own memory (Fig. 1's ``last`` and ``Max``) and composed potentials are
+    moved once, not term by term. On a non-terminal step F changes by −(1 − γ)c; on a step into
+    a terminal state with Φ(terminal) taken as 0 (``zero_terminal``) it changes by −c. The
+    policy-invariance guarantees do not change, but with Q initialised to 0 a higher level is
+    like a higher initial Q (Wiewiora 2003), which changes what the learner explores.
+
+    Attributes:
+        base: the potential moved.
+        offset: c, in reward units (added after the base's scale).
+    """
+
+    name = "offset"
+
+    def __init__(self, base: Potential, offset: float) -> None:
+        if not isinstance(base, Potential):
+            raise ConfigurationError(f"an offset potential moves a Potential, got {base!r}")
+        constant = ConstantPotential(offset)
+        super().__init__([(1.0, base), (1.0, constant)])
+        self.base = base
+        self.offset = constant.value
+
+    def __repr__(self) -> str:
+        return f"{self.base!r} + {self.offset:g}"

@@ -35,7 +35,7 @@ from planshape.planning.readers import READERS, ProblemSpec, is_pddl_text, load_
 from planshape.planning.task import Task
 from planshape.potentials.base import Potential, WeightedSum
 from planshape.potentials.plan import OFF_PLAN
-from planshape.potentials.registry import _check_options, build_potential, get_potential_spec
+from planshape.potentials.registry import _check_options, build_potential, check_offset, get_potential_spec, with_offset
 
 #: How many distinct problems an :class:`EpisodePotential` keeps by default (the least recently
 #: used is dropped beyond it, with its plan and Fig. 1 memory). Taxi-v4 has 300 start cases.
@@ -242,6 +242,8 @@ class EpisodePotential(Potential):
         if scale == "auto" and max_return is None:
             raise ConfigurationError("scale='auto' needs max_return= (the task's maximum return)")
         self.weights = _weights(potential)
+        # The level c moves each episode's whole potential once (not once per term or times a weight).
+        self.offset = check_offset(options.pop("offset", 0.0))
         specs = [get_potential_spec(n) for n in self.weights]
         if len(specs) == 1:
             _check_options(specs[0], options)
@@ -308,7 +310,8 @@ class EpisodePotential(Potential):
                 k: v for k, v in self.options.items() if k in spec.options}
             terms.append((weight, build_potential(name, task, plan if spec.needs_plan else None, scale=self.scale,
                                                   max_return=self.max_return, predicates=preds, **options)))
-        return terms[0][1] if len(terms) == 1 and terms[0][0] == 1.0 else WeightedSum(terms)
+        pot = terms[0][1] if len(terms) == 1 and terms[0][0] == 1.0 else WeightedSum(terms)
+        return with_offset(pot, self.offset)
 
     def _entry(self, problem: Any) -> EpisodeEntry:
         key = _problem_key(problem)

@@ -1,10 +1,12 @@
-"""The abstract-MDP potential of Section III-B (after Marthi 2007), and the path it implies.
+"""The abstract-MDP potentials of Section III-B (after Marthi 2007), and the path they imply.
 
 The abstract state space is enumerated from z0 under the ground actions (bitsets, no
-simulator calls), the value iteration of Eq. 4 is run with unit transition costs, so that
-neighbouring states differ by one, and Φ(z) = ω·(d(z0) − d(z)), d being the abstract
-distance to the goal. States from which the goal cannot be reached get the lowest
-potential, one below the lowest reachable-goal value.
+simulator calls). :class:`MDPPotential` (``mdp``) runs the value iteration of Eq. 4 with unit
+transition costs, so that neighbouring states differ by one, and shifts it:
+Φ(z) = ω·(d(z0) − d(z)), d being the abstract distance to the goal; states from which the
+goal cannot be reached get the lowest potential, one below the lowest reachable-goal value.
+:class:`MDPVIPotential` (``mdp-vi``) is the paper's text read literally: a reward on entering
+the goal, a discount, and the value function used directly, Φ(z) = ω·R·γ^d(z).
 """
 
 from __future__ import annotations
@@ -185,6 +187,123 @@ class MDPPotential(_AbstractTablePotential):
 
     def __repr__(self) -> str:
         return f"MDPPotential({len(self.space)} states, d(z0)={self.d0:g}, scale={self.scale:g})"
+
+
+def goal_value_iteration(
+    successors: list[list[int]], goal: np.ndarray, reward: float, gamma: float
+) -> np.ndarray:
+    """Eq. 4 read literally: reward ``reward`` on entering the goal, discount ``gamma``, no other reward.
+
+    Returns V with V(z) = ``reward`` at goal states (the value on entering them: the goal
+    ends the abstract episode, so what follows it does not count) and
+    V(z) = max_z' γ·V(z') elsewhere, 0 where no goal is reachable. On the deterministic
+    abstract model this is V(z) = reward·γ^d(z), d the abstract distance to the goal.
+    Synchronous sweeps from V = 0 until nothing changes: values only rise, and the sweep
+    after the longest shortest path changes nothing, so the result is exact, not a tolerance.
+    """
+    n = len(successors)
+    src = np.fromiter((i for i, s in enumerate(successors) for _ in s), dtype=np.int64)
+    dst = np.fromiter((j for s in successors for j in s), dtype=np.int64)
+    v = np.where(goal, float(reward), 0.0)
+    while True:
+        best = np.zeros(n)
+        if len(src):
+            np.maximum.at(best, src, gamma * v[dst])
+        new = np.where(goal, float(reward), best)
+        if np.array_equal(new, v):
+            return v
+        v = new
+
+
+def _check_vi_parameters(reward: object, gamma: object) -> tuple[float, float]:
+    from numbers import Real
+
+    if isinstance(reward, bool) or not isinstance(reward, Real) or not np.isfinite(float(reward)) or reward <= 0:
+        raise ConfigurationError(
+            f"vi_reward (the reward on entering the abstract goal) must be a finite number > 0, got {reward!r}; "
+            "the paper's reading is 100 (one flag), with which neighbours differ by about one"
+        )
+    if isinstance(gamma, bool) or not isinstance(gamma, Real) or not 0.0 < float(gamma) < 1.0:
+        raise ConfigurationError(
+            f"vi_gamma (the abstract MDP's discount) must be in (0, 1), got {gamma!r}; with 1 every state that "
+            "reaches the goal has the same value and Φ guides nowhere. The paper's reading is 0.99"
+        )
+    return float(reward), float(gamma)
+
+
+class MDPVIPotential(_AbstractTablePotential):
+    """Section III-B read literally: Φ(z) = ω·V(z), V the abstract MDP's value function (static).
+
+    The paper solves the abstract MDP by value iteration (Eq. 4, V(z) = max_z' [R_zz' + γV(z')])
+    with a reward "given upon entering the abstract goal state" and a discount "chosen to
+    make the difference in the value function between neighbouring states equal to one",
+    and uses the value function "directly as the potential". Here R_zz' = ``vi_reward`` when z'
+    is a goal state and 0 otherwise, the discount is ``vi_gamma``, and V counts the reward of
+    entering a state in that state's value: V(goal) = ``vi_reward`` (the goal ends the abstract
+    episode), V(z) = max_z' γ·V(z') elsewhere, so V(z) = R·γ^d(z) with d the abstract distance
+    to the goal. (Eq. 4's own V, which pays R on the transition into the goal, is this V
+    divided by γ on every non-goal state and 0 at the goal; the convention here keeps Φ rising
+    all the way into the goal.) With the defaults R = 100 and γ = 0.99, R(1 − γ) = 1:
+    neighbours on a shortest path differ by R(1 − γ)γ^k, about one (0.85 to 1 on the flag
+    task, whose Φ ranges over about 85 to 100). States from which no goal is reachable get 0.
+
+    Nothing is shifted: Φ(z0) = R·γ^d(z0), far from 0. ``relative=True`` gives
+    Φ(z) = ω·(V(z) − V(z0)) instead, the same potential moved so that the start is 0 (the
+    control of the level-effect experiment). An observed state that projects onto several
+    enumerated states takes the highest of their values; a state outside the enumerated space
+    gets the value of an unreachable one (0, or −V(z0) when relative).
+
+    Args:
+        task: the ground task.
+        vi_reward: R, the reward on entering the abstract goal (finite, > 0).
+        vi_gamma: γ_vi, the abstract MDP's discount, in (0, 1) (1 would make every state that
+            reaches the goal worth R: no guidance).
+        relative: subtract V(z0), so that Φ(z0) = 0.
+        scale: ω.
+        predicates: compare states on these predicates only.
+        max_states: refuse to enumerate more abstract states than this.
+        space: a precomputed :class:`AbstractSpace` of ``task``.
+
+    Raises:
+        ConfigurationError: a bad ``vi_reward`` or ``vi_gamma`` (the value is shown).
+        UnsolvableError: z0 cannot reach the goal.
+    """
+
+    name = "mdp-vi"
+
+    def __init__(
+        self,
+        task: Task,
+        *,
+        vi_reward: float = 100.0,
+        vi_gamma: float = 0.99,
+        relative: bool = False,
+        scale: float = 1.0,
+        predicates: Iterable[str] | None = None,
+        max_states: int = DEFAULT_STATE_LIMIT,
+        space: AbstractSpace | None = None,
+    ) -> None:
+        self.vi_reward, self.vi_gamma = _check_vi_parameters(vi_reward, vi_gamma)
+        if not isinstance(relative, bool):
+            raise ConfigurationError(f"relative must be True or False, got {relative!r}")
+        self.relative = relative
+        self.predicates = None if predicates is None else frozenset(p.lower() for p in predicates)
+        self.space = space if space is not None else enumerate_abstract_states(task, max_states=max_states)
+        goal = np.array([self.space.encoding.is_goal(b) for b in self.space.bits], dtype=bool)
+        self.values = goal_value_iteration(self.space.successors, goal, self.vi_reward, self.vi_gamma)
+        if not np.isfinite(self.space.distance[0]):
+            raise UnsolvableError(f"the abstract MDP of {task.name} has no path from z0 to the goal")
+        self.v0 = float(self.values[0])
+        shift = self.v0 if relative else 0.0
+        self.scale = float(scale)
+        self._tabulate(self.space, self.values - shift, -shift)
+        #: The highest unscaled Φ (R, or R − V(z0) when relative): what scale="auto" divides by.
+        self.top = float(max(self.table.values()))
+
+    def __repr__(self) -> str:
+        rel = ", relative" if self.relative else ""
+        return (f"MDPVIPotential({len(self.space)} states, R={self.vi_reward:g}, gamma={self.vi_gamma:g}, "
+                f"V(z0)={self.v0:.2f}{rel}, scale={self.scale:g})")
 
 
 def mdp_path(space: AbstractSpace) -> tuple[list[frozenset[str]], list[str]]:

@@ -10,14 +10,21 @@ name           Φ                                                               
 ``goal-count`` ω·(goal atoms true), e.g. the paper's flags(s)                   R / #atoms
 ``composed``   plan + goal-count (Section V), one ω for both                    R / (|plan| + #atoms)
 ``mdp-return`` abstract MDP with the task's own reward (ends in ``end_atoms``)   R / max V
+``mdp-vi``     ω·V(z), Eq. 4 read literally: ``vi_reward``·``vi_gamma``^d(z)     R / max V
 =============  ===============================================================  ============
 
 R is the task's maximum return (for the flag maze 600: six flags of 100), the convention of
 the paper's successors: with it, following the plan to the end is worth as much shaping
-as the task's best return.
+as the task's best return. For ``mdp-vi`` max V is ``vi_reward`` (the goal's value), or
+``vi_reward`` − V(z0) with ``relative=True``; ``scale=1`` (the default) uses V as it is,
+which is the paper's "used directly".
+
+Every potential also takes ``offset=c`` (:func:`build_potential`): Φ' = Φ + c everywhere,
+c in reward units, added after the scale (an :class:`~planshape.potentials.base.OffsetPotential`).
 
 Each builder declares the options it takes as keyword-only parameters after the three that
-every potential takes (``scale``, ``max_return``, ``predicates``); :func:`build_potential`
+every builder takes (``scale``, ``max_return``, ``predicates``); ``offset`` is applied by
+:func:`build_potential` itself, for every potential. :func:`build_potential`
 refuses any other option, naming the closest valid one, so a misspelt or misplaced option
 never goes unnoticed. :func:`potential_options` lists a potential's options, for callers
 that hold one set of options for several potentials.
@@ -26,15 +33,17 @@ that hold one set of options for several potentials.
 from __future__ import annotations
 
 import inspect
+import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from numbers import Real
 from typing import Any
 
 from planshape.errors import ConfigurationError
 from planshape.planning.names import closest
 from planshape.planning.plan import Plan
 from planshape.planning.task import Task
-from planshape.potentials.base import Potential, WeightedSum
+from planshape.potentials.base import OffsetPotential, Potential, WeightedSum
 from planshape.potentials.goal_count import GoalCountPotential
 from planshape.potentials.mdp import (
     DEFAULT_STATE_LIMIT,
@@ -42,11 +51,14 @@ from planshape.potentials.mdp import (
     MDPPathPotential,
     MDPPotential,
     MDPReturnPotential,
+    MDPVIPotential,
 )
 from planshape.potentials.plan import PlanPotential
 
 #: The keyword arguments every builder takes; they are not options.
 _COMMON = ("scale", "max_return", "predicates")
+#: Options every potential accepts, applied by :func:`build_potential` rather than by the builders.
+GENERIC_OPTIONS = frozenset({"offset"})
 
 Builder = Callable[..., Potential]
 
@@ -219,6 +231,34 @@ def _build_mdp_return(
     return pot
 
 
+def _build_mdp_vi(
+    task: Task,
+    plan: Plan | None,
+    *,
+    scale: float | str,
+    max_return: float | None,
+    predicates: frozenset[str] | None,
+    vi_reward: float = 100.0,
+    vi_gamma: float = 0.99,
+    relative: bool = False,
+    max_states: int = DEFAULT_STATE_LIMIT,
+    space: AbstractSpace | None = None,
+) -> MDPVIPotential:
+    """``mdp-vi``: ω·V(z), the abstract MDP's value function used directly (the plan is not used).
+
+    Options:
+        vi_reward: R, the reward on entering the abstract goal (finite, > 0; default 100).
+        vi_gamma: γ_vi, the abstract MDP's discount, in (0, 1) (default 0.99, so R(1 − γ_vi) = 1).
+        relative: Φ(z) = ω·(V(z) − V(z0)), so that the start is 0 (default ``False``).
+        max_states: as for ``mdp``.
+        space: as for ``mdp``.
+    """
+    pot = MDPVIPotential(task, vi_reward=vi_reward, vi_gamma=vi_gamma, relative=relative, predicates=predicates,
+                         max_states=max_states, space=space)
+    pot.scale = _auto(scale, max_return, pot.top, "mdp-vi")
+    return pot
+
+
 def _build_goal_count(
     task: Task,
     plan: Plan | None,
@@ -285,6 +325,7 @@ POTENTIALS: dict[str, PotentialSpec] = {
         PotentialSpec("goal-count", False, "number of goal atoms achieved", _build_goal_count),
         PotentialSpec("composed", True, "plan + goal-count, one scale", _build_composed),
         PotentialSpec("mdp-return", False, "abstract MDP with the task's own end reward", _build_mdp_return),
+        PotentialSpec("mdp-vi", False, "abstract MDP's value function, R on entering the goal", _build_mdp_vi),
     ]
 }
 
@@ -306,8 +347,10 @@ def get_potential_spec(name: str) -> PotentialSpec:
 def potential_options(name: str) -> frozenset[str]:
     """The options :func:`build_potential` accepts for a registered potential.
 
-    Beyond ``scale``, ``max_return`` and ``predicates``, which every potential takes. A caller
-    holding one set of options for several potentials keeps, for each, those named here.
+    Beyond ``scale``, ``max_return``, ``predicates`` and ``offset`` (:data:`GENERIC_OPTIONS`),
+    which every potential takes. A caller holding one set of options for several potentials
+    keeps, for each, those named here (and passes ``offset`` once, to the whole: see
+    :func:`build_potential`).
 
     Raises:
         ConfigurationError: unknown name (names the closest one).
@@ -317,7 +360,7 @@ def potential_options(name: str) -> frozenset[str]:
 
 def _check_options(spec: PotentialSpec, given: Iterable[str]) -> None:
     """Refuse the options ``spec`` does not declare, naming the closest valid one."""
-    bad = sorted(set(given) - spec.options)
+    bad = sorted(set(given) - spec.options - GENERIC_OPTIONS)
     if not bad:
         return
     valid = sorted(spec.options)
@@ -337,7 +380,7 @@ def _check_options(spec: PotentialSpec, given: Iterable[str]) -> None:
               if misplaced else "")
     raise ConfigurationError(
         f"potential {spec.name!r} {', and '.join(problems)}; its options are: {listing} "
-        f"(besides scale, max_return and predicates){advice}"
+        f"(besides scale, max_return, predicates and offset){advice}"
     )
 
 
@@ -349,6 +392,7 @@ def build_potential(
     scale: float | str = 1.0,
     max_return: float | None = None,
     predicates: Iterable[str] | None = None,
+    offset: float = 0.0,
     **options: Any,
 ) -> Potential:
     """Build a registered potential.
@@ -360,18 +404,41 @@ def build_potential(
         scale: ω, a number or ``"auto"`` (then ``max_return`` is needed; see the table above).
         max_return: the task's maximum return, for ``scale="auto"``.
         predicates: the predicates the abstraction reports.
+        offset: c, a level added to Φ everywhere, in reward units (after the scale): the
+            result is an :class:`~planshape.potentials.base.OffsetPotential` Φ + c (the
+            potential itself when c is 0). F then changes by −(1 − γ)c on every non-terminal
+            step, and by −c into a terminal state whose Φ is taken as 0. With Q initialised to
+            0 the level changes learning (it acts as an initial Q; see "A potential's level
+            matters" in docs/shaping-a-new-environment.md).
         **options: the potential's own options (:func:`potential_options` lists them):
             ``step_values`` (plan, plan-strict, composed), ``count_predicates`` (goal-count,
-            composed, mdp-return), ``max_states`` and ``space`` (mdp, mdp-path, mdp-return),
-            ``end_atoms``, ``reward_per_atom`` and ``mdp_gamma`` (mdp-return).
+            composed, mdp-return), ``max_states`` and ``space`` (mdp, mdp-path, mdp-return,
+            mdp-vi), ``end_atoms``, ``reward_per_atom`` and ``mdp_gamma`` (mdp-return),
+            ``vi_reward``, ``vi_gamma`` and ``relative`` (mdp-vi).
 
     Raises:
-        ConfigurationError: an unknown potential, a missing plan, or an option the potential
-            does not take (naming the closest valid option and listing them all).
+        ConfigurationError: an unknown potential, a missing plan, an offset that is not a
+            finite number, or an option the potential does not take (naming the closest valid
+            option and listing them all).
     """
     spec = get_potential_spec(name)
     _check_options(spec, options)
     if spec.needs_plan and plan is None:
         raise ConfigurationError(f"potential {name!r} needs a plan; pass plan= (from planshape.solve)")
+    check_offset(offset)
     preds = None if predicates is None else frozenset(p.lower() for p in predicates)
-    return spec.build(task, plan, scale=scale, max_return=max_return, predicates=preds, **options)
+    pot = spec.build(task, plan, scale=scale, max_return=max_return, predicates=preds, **options)
+    return with_offset(pot, offset)
+
+
+def check_offset(offset: Any) -> float:
+    """``offset`` as a float, or a ConfigurationError showing the value."""
+    if isinstance(offset, bool) or not isinstance(offset, Real) or not math.isfinite(float(offset)):
+        raise ConfigurationError(f"offset must be a finite number (a level in reward units), got {offset!r}")
+    return float(offset)
+
+
+def with_offset(potential: Potential, offset: float) -> Potential:
+    """Φ + c for a whole potential (a combination is moved once, not term by term); Φ itself for c = 0."""
+    c = check_offset(offset)
+    return OffsetPotential(potential, c) if c != 0 else potential

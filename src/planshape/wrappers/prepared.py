@@ -26,7 +26,7 @@ from planshape.planning.readers import ProblemSpec, load_task
 from planshape.planning.task import Task
 from planshape.potentials.base import Potential, WeightedSum
 from planshape.potentials.episode import DEFAULT_CACHE_SIZE, EpisodePotential, ProblemLike
-from planshape.potentials.registry import build_potential, get_potential_spec
+from planshape.potentials.registry import build_potential, check_offset, get_potential_spec, with_offset
 from planshape.potentials.registry import potential_options as options_of
 from planshape.wrappers.shape_reward import ShapeReward, check_gamma
 
@@ -201,6 +201,8 @@ def prepare_shaping(
     """
     check_gamma(gamma)
     abstraction = as_abstraction(abstraction)
+    # The level c moves the whole potential once: a weight or a combination must not multiply it.
+    offset = check_offset(potential_options.pop("offset", 0.0))
     if plan is not None and plan_file is not None:
         raise ConfigurationError("pass plan= or plan_file=, not both")
     if plan is not None and not isinstance(plan, Plan):
@@ -210,7 +212,7 @@ def prepare_shaping(
                                 planner=planner, plan=plan, plan_file=plan_file, scale=scale, max_return=max_return,
                                 timeout=timeout, reader=reader, zero_terminal=zero_terminal,
                                 ignore_unknown_atoms=ignore_unknown_atoms, cache_size=cache_size,
-                                precompute=precompute, options=potential_options)
+                                precompute=precompute, options=dict(potential_options, offset=offset))
     if precompute is not None:
         raise ConfigurationError("precompute= is for a problem function (problems that follow the episode); "
                                  f"problem here is {type(problem).__name__}")
@@ -245,7 +247,7 @@ def prepare_shaping(
         return build_potential(name, task, the_plan, scale=scale, max_return=max_return, predicates=predicates,
                                **options)
 
-    pot = potential_from_spec(potential, build)
+    pot = with_offset(potential_from_spec(potential, build), offset)
     if plan is not None or plan_file is not None:
         get_plan()  # a given plan is checked against the task (and kept for inspection) even when Φ needs none
     return PreparedShaping(pot, abstraction=abstraction, gamma=gamma, task=task, plan=plans[0] if plans else None,

@@ -57,6 +57,11 @@ def shape_env(
     :class:`~planshape.potentials.EpisodePotential`). ``plan=`` (a Plan, replayed on the task)
     or ``plan_file=`` replace planning.
 
+    Φ's level matters (planshape's explanation, measured in the reproduction): with Q at 0, shaping
+    by Φ acts like starting Q at Φ (Wiewiora 2003), so a high level makes every untried route look
+    worth that much. Use potentials that are 0 at the start, shift one with ``offset=`` (Φ + c), or
+    initialise Q consistently ("A potential's level matters" in docs/shaping-a-new-environment.md).
+
     Args:
         env: any gymnasium environment.
         domain: the PDDL domain (file or text), or a Task.
@@ -64,7 +69,7 @@ def shape_env(
         abstraction: maps ``(observation, info)`` to the true atoms of the abstract state.
         gamma: the learner's discount (required: shaping keeps optimal policies only for it).
         potential: a name from :data:`planshape.potentials.POTENTIALS` (``"plan"``,
-            ``"plan-strict"``, ``"mdp"``, ``"mdp-path"``, ``"goal-count"``, ``"composed"``), a
+            ``"plan-strict"``, ``"mdp"``, ``"mdp-path"``, ``"mdp-vi"``, ``"goal-count"``, ``"composed"``), a
             Potential object, or a weighted combination (``{"plan": 1.0, "goal-count": 0.5}``).
         planner: the planner backend for plan potentials.
         plan: a Plan of the task to use instead of planning.

@@ -13,6 +13,14 @@ custom integer-valued ``step_values`` (e.g. a cost-aware plan measured in low-le
 the entry is ``int(step_values[step])``, which keeps Fig. 1's last/Max comparisons
 identical because they only compare values. Non-integer step values cannot be
 represented and raise :class:`~planshape.errors.ConfigurationError`.
+
+Levels (``build_potential(..., offset=c)``, an
+:class:`~planshape.potentials.base.OffsetPotential`): the constant term goes into
+``static_phi``, c on every id. The engine's Φ is ``plan_weight * value + static_phi[z]``, a sum,
+so a plan term and the offset add exactly as they do in the Python potential (Fig. 1's
+``last``/``Max`` bookkeeping reads the plan term's own values, never the offset); a terminal
+state's Φ, offset included, is 0 in F when ``zero_terminal`` is set, as in
+:class:`~planshape.wrappers.ShapeReward`.
 """
 
 from __future__ import annotations
@@ -26,6 +34,7 @@ from planshape.envs.maze_map import load_map
 from planshape.errors import ConfigurationError
 from planshape.experiments.compiled.engine import Shaping, World
 from planshape.potentials import PlanPotential, Potential, WeightedSum
+from planshape.potentials.base import ConstantPotential
 
 
 def abstract_atoms(area_names: tuple[str, ...], flag_names: tuple[str, ...]) -> list[frozenset[str]]:
@@ -76,7 +85,8 @@ def tabulate(
 
     Args:
         potential: a potential (PlanPotential / MDPPathPotential, static potentials such as
-            MDPPotential or GoalCountPotential, or a WeightedSum of those); ``None`` for no shaping.
+            MDPPotential, MDPVIPotential or GoalCountPotential, a WeightedSum of those, or any of
+            them with an offset); ``None`` for no shaping.
         world_or_map: a :class:`~planshape.envs.FlagMap` (or anything with ``area_names`` and
             ``flag_names``, e.g. the env's unwrapped base).
         gamma: the shaping discount.
@@ -113,6 +123,8 @@ def tabulate(
                     plan_step[i] = int(values[step])
             plan_weight = float(w) * float(term.scale)
             strict = bool(term.strict)
+        elif isinstance(term, ConstantPotential):
+            static += float(w) * term.value  # a level: the same on every id
         elif term.is_static:
             static += float(w) * np.array([term(z) for z in zs], dtype=np.float64)
         else:
