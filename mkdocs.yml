@@ -19,6 +19,7 @@ nav:
       - Shaping a new environment: shaping-a-new-environment.md
       - The flag-collection maze: flag-maze.md
       - Choosing a planner: planners.md
+      - PDDL features: pddl-features.md
       - Episode-dependent problems: episode-problems.md
       - Using planshape with Stable-Baselines3: sb3.md
       - Reproducing the paper: reproduction.md

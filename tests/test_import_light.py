@@ -38,7 +38,7 @@ def test_make_and_shape_a_flag_maze_without_them():
         from planshape.resources import pddl_path
         env = planshape.shape_env(gym.make("planshape/FlagMaze-v0"), pddl_path("flags/domain.pddl"),
                                   pddl_path("flags/problem.pddl"), abstraction=flag_maze_abstraction,
-                                  gamma=0.99, planner="tarski-bfs")
+                                  gamma=0.99, planner="bfs")
         env.reset(seed=0)
         env.step(0)
     """)

@@ -74,7 +74,7 @@ def test_tutorial_knowledge_matches_taxi(tmp_path, monkeypatch):
     assert task.is_goal(states[-1]) and plan.actions[-1] == "dropoff(c43)"
     # train() records the env's own return beside the shaped one (Taxi's rewards are integers).
     env = shape_env(gym.make("Taxi-v4"), "domain.pddl", knowledge.taxi_problem, abstraction=knowledge.abstraction,
-                    gamma=0.99, potential="plan", planner="tarski-bfs", reader="tarski", scale=1.0)
+                    gamma=0.99, potential="plan", planner="bfs", reader="tarski", scale=1.0)
     res = train(env, Sarsa(500, 6, gamma=0.99, rng=0), 3, seed=0)
     assert np.array_equal(res.env_return, np.round(res.env_return))
     assert not np.array_equal(res.env_return, res.shaped_return)

@@ -35,7 +35,7 @@ def test_wheel_installs_and_plans_in_fresh_venv(tmp_path):
     assert where.startswith(site)
     proc = subprocess.run(
         [str(py), "-m", "planshape.cli.main", "plan", "pddl/flags/domain.pddl", "pddl/flags/problem.pddl",
-         "--planner", "tarski-bfs"],
+         "--planner", "bfs"],
         cwd=tmp_path, env=env, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert "16 steps" in proc.stdout

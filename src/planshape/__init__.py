@@ -5,6 +5,7 @@ from planshape import envs
 from planshape.atoms import canonical, canonical_set
 from planshape.errors import (
     AbstractionError,
+    BackendNameError,
     ConfigurationError,
     MemoryLimitError,
     NoPlanFoundError,
@@ -14,6 +15,7 @@ from planshape.errors import (
     PlanFileError,
     PlannerNotInstalledError,
     PlannerTimeoutError,
+    PlannerUnsupportedError,
     PlanningError,
     PlanshapeError,
     PlanValidationError,
@@ -22,6 +24,7 @@ from planshape.errors import (
     UnknownPlannerError,
     UnsolvableError,
     UnsupportedPDDLError,
+    ValidatorDisagreementError,
 )
 from planshape.planning import (
     GroundAction,
@@ -33,8 +36,11 @@ from planshape.planning import (
     planners,
     read_plan,
     register_backend,
+    register_up_engine,
     solve,
     trajectory,
+    unregister_backend,
+    validate_plan,
 )
 from planshape.planning.readers import ProblemSpec
 from planshape.potentials import (
@@ -44,6 +50,7 @@ from planshape.potentials import (
     MDPPathPotential,
     MDPPotential,
     MDPReturnPotential,
+    MDPVIPotential,
     PlanPotential,
     Potential,
     WeightedSum,
@@ -90,6 +97,7 @@ __all__ = [
     "MDPPathPotential",
     "MDPPotential",
     "MDPReturnPotential",
+    "MDPVIPotential",
     "Plan",
     "PlanPotential",
     "Potential",
@@ -104,9 +112,13 @@ __all__ = [
     "planners",
     "read_plan",
     "register_backend",
+    "register_up_engine",
     "solve",
     "trajectory",
+    "unregister_backend",
+    "validate_plan",
     "AbstractionError",
+    "BackendNameError",
     "ConfigurationError",
     "EnvRewardError",
     "MemoryLimitError",
@@ -118,6 +130,7 @@ __all__ = [
     "PlanValidationError",
     "PlannerNotInstalledError",
     "PlannerTimeoutError",
+    "PlannerUnsupportedError",
     "PlanningError",
     "PlanshapeError",
     "ResetNeededError",
@@ -126,6 +139,7 @@ __all__ = [
     "UnknownPlannerError",
     "UnsolvableError",
     "UnsupportedPDDLError",
+    "ValidatorDisagreementError",
     "__version__",
     "envs",
 ]

@@ -71,6 +71,14 @@ class UnknownPlannerError(PlanningError):
     """No backend of that name is registered."""
 
 
+class PlannerUnsupportedError(PlanningError):
+    """The planner does not support a feature the task uses (the message names the features)."""
+
+
+class BackendNameError(PlanshapeError, ValueError):
+    """A backend name is already registered (pass ``replace=True`` to replace it) or is not a usable name."""
+
+
 class PlanValidationError(PlanningError):
     """A plan (usually a plan file) does not execute from the initial state to the goal.
 
@@ -83,6 +91,13 @@ class PlanValidationError(PlanningError):
         self.step = step
         self.atoms = atoms
         super().__init__(message)
+
+
+class ValidatorDisagreementError(PlanValidationError):
+    """planshape's replay and unified-planning's plan validator disagree on a plan (a bug in one of them).
+
+    Raised instead of returning the plan: neither answer can be trusted then.
+    """
 
 
 class UnknownActionError(PlanValidationError):
@@ -100,7 +115,7 @@ class AbstractionError(PlanshapeError):
 class StateLimitError(PlanshapeError):
     """A search or an enumeration of abstract states would pass its configured state limit.
 
-    Raised by the abstract-MDP potentials (``max_states``) and by ``tarski-bfs``'s breadth-first
+    Raised by the abstract-MDP potentials (``max_states``) and by the ``bfs`` backend's breadth-first
     search; it is neither a proof of unsolvability nor a time-out.
     """
 

@@ -49,35 +49,35 @@ def where(tmp_path: Path) -> dict[str, str]:
 # (id, argv with {NAME} placeholders filled from `where`)
 CASES = [
     # plan
-    ("plan-json-dir", "plan {D} {P} --planner tarski-bfs --json {DIR}"),
-    ("plan-json-under-file", "plan {D} {P} --planner tarski-bfs --json {UNDER_FILE}"),
-    ("plan-json-readonly", "plan {D} {P} --planner tarski-bfs --json {RO}"),
-    ("plan-json-empty", ["plan", "{D}", "{P}", "--planner", "tarski-bfs", "--json", ""]),
-    ("plan-json-is-domain", "plan {D} {P} --planner tarski-bfs --json {D}"),
-    ("plan-json-is-problem", "plan {D} {P} --planner tarski-bfs --json {P}"),
+    ("plan-json-dir", "plan {D} {P} --planner bfs --json {DIR}"),
+    ("plan-json-under-file", "plan {D} {P} --planner bfs --json {UNDER_FILE}"),
+    ("plan-json-readonly", "plan {D} {P} --planner bfs --json {RO}"),
+    ("plan-json-empty", ["plan", "{D}", "{P}", "--planner", "bfs", "--json", ""]),
+    ("plan-json-is-domain", "plan {D} {P} --planner bfs --json {D}"),
+    ("plan-json-is-problem", "plan {D} {P} --planner bfs --json {P}"),
     ("plan-json-is-plan-file", "plan {D} {P} --plan-file {FIG5} --json {FIG5}"),
-    ("plan-timeout-nan", "plan {D} {P} --planner tarski-bfs --timeout nan"),
+    ("plan-timeout-nan", "plan {D} {P} --planner bfs --timeout nan"),
     ("plan-timeout-inf", "plan {D} {P} --planner pyperplan --timeout inf"),
     ("plan-timeout-huge", "plan {D} {P} --planner pyperplan --timeout 1e308"),
     ("plan-timeout-zero", "plan {D} {P} --planner pyperplan --timeout 0"),
-    ("plan-scale-nan", "plan {D} {P} --planner tarski-bfs --scale nan"),
-    ("plan-deep-nesting", "plan {D} {DEEP} --planner tarski-bfs"),
+    ("plan-scale-nan", "plan {D} {P} --planner bfs --scale nan"),
+    ("plan-deep-nesting", "plan {D} {DEEP} --planner bfs"),
     ("plan-cost-abc", "plan {D} {P} --plan-file {BAD_COST}"),
     ("plan-plan-file-empty", ["plan", "{D}", "{P}", "--plan-file", ""]),
-    ("plan-domain-is-dir", "plan {DIR} {P} --planner tarski-bfs"),
+    ("plan-domain-is-dir", "plan {DIR} {P} --planner bfs"),
     # compare
-    ("compare-unknown-planner", "compare {D} {P} --planners tarski-bfs no-such-planner"),
-    ("compare-json-dir", "compare {D} {P} --planners tarski-bfs --json {DIR}"),
-    ("compare-json-under-file", "compare {D} {P} --planners tarski-bfs --json {UNDER_FILE}"),
-    ("compare-json-readonly", "compare {D} {P} --planners tarski-bfs --json {RO}"),
-    ("compare-json-empty", ["compare", "{D}", "{P}", "--planners", "tarski-bfs", "--json", ""]),
-    ("compare-json-is-problem", "compare {D} {P} --planners tarski-bfs --json {P}"),
-    ("compare-timeout-nan", "compare {D} {P} --planners tarski-bfs --timeout nan"),
+    ("compare-unknown-planner", "compare {D} {P} --planners bfs no-such-planner"),
+    ("compare-json-dir", "compare {D} {P} --planners bfs --json {DIR}"),
+    ("compare-json-under-file", "compare {D} {P} --planners bfs --json {UNDER_FILE}"),
+    ("compare-json-readonly", "compare {D} {P} --planners bfs --json {RO}"),
+    ("compare-json-empty", ["compare", "{D}", "{P}", "--planners", "bfs", "--json", ""]),
+    ("compare-json-is-problem", "compare {D} {P} --planners bfs --json {P}"),
+    ("compare-timeout-nan", "compare {D} {P} --planners bfs --timeout nan"),
     ("compare-timeout-inf", "compare {D} {P} --planners pyperplan --timeout inf"),
-    ("compare-runs-zero", "compare {D} {P} --planners tarski-bfs --env correct --runs 0"),
-    ("compare-episodes-zero", "compare {D} {P} --planners tarski-bfs --env correct --episodes 0"),
-    ("compare-seed-negative", "compare {D} {P} --planners tarski-bfs --env correct --seed -1"),
-    ("compare-deep-nesting", "compare {D} {DEEP} --planners tarski-bfs"),
+    ("compare-runs-zero", "compare {D} {P} --planners bfs --env correct --runs 0"),
+    ("compare-episodes-zero", "compare {D} {P} --planners bfs --env correct --episodes 0"),
+    ("compare-seed-negative", "compare {D} {P} --planners bfs --env correct --seed -1"),
+    ("compare-deep-nesting", "compare {D} {DEEP} --planners bfs"),
     # reproduce
     ("reproduce-quick-runs-zero", "reproduce --quick --runs 0 --out {OUT}"),
     ("reproduce-quick-episodes-zero", "reproduce --quick --episodes 0 --out {OUT}"),
@@ -105,14 +105,14 @@ CASES = [
     ("generate-costs-out-file", "generate costs --out {FILE}"),
     ("generate-costs-out-readonly", "generate costs --out /proc/planshape-no-such-folder"),
     # scale
-    ("scale-state-limit-nan", "scale --areas 4 --planners tarski-bfs --state-limit nan --out {OUT}"),
-    ("scale-timeout-inf", "scale --areas 4 --planners tarski-bfs --timeout inf --out {OUT}"),
-    ("scale-timeout-nan", "scale --areas 4 --planners tarski-bfs --timeout nan --out {OUT}"),
-    ("scale-seed-negative", "scale --areas 4 --planners tarski-bfs --seed -1 --out {OUT}"),
-    ("scale-out-file", "scale --areas 4 --planners tarski-bfs --out {FILE}"),
-    ("scale-out-under-file", "scale --areas 4 --planners tarski-bfs --out {UNDER_FILE}"),
-    ("scale-out-readonly", "scale --areas 4 --planners tarski-bfs --out /proc/planshape-no-such-folder"),
-    ("scale-out-empty", ["scale", "--areas", "4", "--planners", "tarski-bfs", "--out", ""]),
+    ("scale-state-limit-nan", "scale --areas 4 --planners bfs --state-limit nan --out {OUT}"),
+    ("scale-timeout-inf", "scale --areas 4 --planners bfs --timeout inf --out {OUT}"),
+    ("scale-timeout-nan", "scale --areas 4 --planners bfs --timeout nan --out {OUT}"),
+    ("scale-seed-negative", "scale --areas 4 --planners bfs --seed -1 --out {OUT}"),
+    ("scale-out-file", "scale --areas 4 --planners bfs --out {FILE}"),
+    ("scale-out-under-file", "scale --areas 4 --planners bfs --out {UNDER_FILE}"),
+    ("scale-out-readonly", "scale --areas 4 --planners bfs --out /proc/planshape-no-such-folder"),
+    ("scale-out-empty", ["scale", "--areas", "4", "--planners", "bfs", "--out", ""]),
     ("scale-unknown-planner", "scale --areas 4 --planners no-such-planner --out {OUT}"),
     # study
     ("study-jobs-zero", "study doorkey --quick --jobs 0 --out {OUT}"),
@@ -161,7 +161,7 @@ def test_every_subcommand_is_covered():
 
 
 def test_unknown_planner_in_compare_names_it(where, capsys):
-    assert main(_argv("compare {D} {P} --planners tarski-bfs no-such-planner", where)) == 1
+    assert main(_argv("compare {D} {P} --planners bfs no-such-planner", where)) == 1
     assert "no-such-planner" in capsys.readouterr().err
 
 
@@ -171,10 +171,10 @@ def test_compare_fails_when_every_backend_fails(tmp_path, capsys):
     text = FLAGS_PROBLEM.read_text().replace("(next-to roomC roomE) (next-to roomE roomC)", "")
     assert "roomE roomC" not in text
     problem.write_text(text)
-    status = main(["compare", str(FLAGS_DOMAIN), str(problem), "--planners", "tarski-bfs"])
+    status = main(["compare", str(FLAGS_DOMAIN), str(problem), "--planners", "bfs"])
     captured = capsys.readouterr()
     assert status == 1
-    assert "tarski-bfs" in captured.out  # the table is still printed
+    assert "bfs" in captured.out  # the table is still printed
     assert len(captured.err.strip().splitlines()) == 1 and "no backend" in captured.err
 
 
@@ -215,7 +215,7 @@ def test_debug_shows_the_traceback_of_an_unexpected_error(tmp_path):
 
 
 def test_deep_nesting_names_file_line_column(where):
-    proc = _cli("plan", where["D"], where["DEEP"], "--planner", "tarski-bfs")
+    proc = _cli("plan", where["D"], where["DEEP"], "--planner", "bfs")
     assert proc.returncode == 1
     assert "Traceback" not in proc.stderr
     assert f"{where['DEEP']}:20:" in proc.stderr and "nest" in proc.stderr
@@ -223,7 +223,7 @@ def test_deep_nesting_names_file_line_column(where):
 
 def test_file_too_large_says_how_to_raise_the_limit(where):
     env = dict(os.environ, PLANSHAPE_MAX_PDDL_MB="0.0001")
-    proc = _cli("plan", where["D"], where["P"], "--planner", "tarski-bfs", env=env)
+    proc = _cli("plan", where["D"], where["P"], "--planner", "bfs", env=env)
     assert proc.returncode == 1
     assert "Traceback" not in proc.stderr
     assert "PLANSHAPE_MAX_PDDL_MB" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
@@ -231,5 +231,5 @@ def test_file_too_large_says_how_to_raise_the_limit(where):
 
 def test_missing_parent_of_json_is_created(where, tmp_path, capsys):
     out = tmp_path / "new" / "sub" / "plan.json"
-    assert main(_argv("plan {D} {P} --planner tarski-bfs --json", where) + [str(out)]) == 0
+    assert main(_argv("plan {D} {P} --planner bfs --json", where) + [str(out)]) == 0
     assert out.is_file()

@@ -25,7 +25,7 @@ def test_plan_file_option(capsys):
 
 def test_shipped_relative_paths_resolve_anywhere(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    assert main(["plan", "pddl/flags/domain.pddl", "pddl/flags/problem.pddl", "--planner", "tarski-bfs"]) == 0
+    assert main(["plan", "pddl/flags/domain.pddl", "pddl/flags/problem.pddl", "--planner", "bfs"]) == 0
 
 
 def test_errors_are_one_line_not_tracebacks(tmp_path):

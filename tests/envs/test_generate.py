@@ -21,7 +21,7 @@ def test_generated_problems_are_solvable_and_sized(tmp_path, areas, flags, seed)
     assert len(task.lifted.objects_of("area")) == areas
     assert len(task.lifted.objects_of("flag")) == flags
     assert sum(1 for g in task.goal if g.startswith("taken(")) == flags
-    plan = solve(task, "tarski-bfs", timeout=30)
+    plan = solve(task, "bfs", timeout=30)
     assert plan.length >= flags and all(g in plan.states[-1] for g in task.goal if g.startswith("taken("))
 
 

@@ -91,7 +91,7 @@ def _taxi_actions(plan) -> list[int]:
 @pytest.mark.parametrize("start", [(2, 2, 0, 3), (4, 4, 3, 0), (0, 0, 0, 1), (3, 1, 2, 1)])
 def test_optimal_plans_deliver_in_gymnasium_with_the_fewest_steps(env, start):
     task = load_task(taxi.taxi_domain_path(), taxi.taxi_problem_spec(*start), reader="tarski")
-    plan = solve(task, "tarski-bfs")
+    plan = solve(task, "bfs")
     assert task.is_goal(execute(task, [task.actions[a] for a in plan.actions])[-1])
     # Replayed in the real env: every abstract state the abstraction reports is the plan's.
     e = gym.make("Taxi-v4")

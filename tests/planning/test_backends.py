@@ -20,10 +20,12 @@ from planshape import (
     solve,
 )
 from planshape.errors import NoPlanFoundError
-from planshape.planning.backends import _REGISTRY, Backend, _forked, _up_problem, _up_solve_raw, register_backend
+from planshape.planning.backends import Backend, _up_problem, register_backend, unregister_backend
+from planshape.planning.engines import forked as _forked
+from planshape.planning.engines import run_engine as _up_solve_raw
 
-SEARCH_BACKENDS = [p.name for p in planners() if p.name != "file"]
-OPTIMAL = [p.name for p in planners() if p.optimal]
+SEARCH_BACKENDS = [p.name for p in planners() if p.name != "file" and p.installed]
+OPTIMAL = [p.name for p in planners() if p.optimal and p.installed]
 UP_BACKENDS = ["pyperplan", "fast-downward", "fast-downward-opt", "symk-opt"]
 
 
@@ -38,7 +40,7 @@ def test_every_backend_solves_flags_and_replays_to_goal(flags_task, name):
     assert plan.wall_time >= 0
     # The flag task has no quality metric, so every unified-planning engine, the optimal ones
     # included, answers SOLVED_SATISFICING; the optimal ones declare the guarantee for this kind
-    # of task (UP's metadata), and that is what labels their plans optimal, as tarski-bfs's.
+    # of task (UP's metadata), and that is what labels their plans optimal, as bfs's.
     assert plan.status == ("optimal" if name in OPTIMAL else "satisficing")
 
 
@@ -65,8 +67,8 @@ def test_optimal_backends_find_16_steps(flags_task, name):
 
 def test_registry_lists_every_backend():
     names = [p.name for p in planners()]
-    assert names[:6] == ["pyperplan", "fast-downward", "fast-downward-opt", "symk-opt", "tarski-bfs", "file"]
-    assert all(p.available for p in planners())
+    assert names[:6] == ["pyperplan", "fast-downward", "fast-downward-opt", "symk-opt", "bfs", "file"]
+    assert all(p.available for p in planners()[:6])
 
 
 def _unsolvable(tmp_path):
@@ -76,9 +78,9 @@ def _unsolvable(tmp_path):
     return load_task(FLAGS_DOMAIN, p)
 
 
-@pytest.mark.parametrize("name", ["fast-downward", "fast-downward-opt", "tarski-bfs"])
+@pytest.mark.parametrize("name", ["fast-downward", "fast-downward-opt", "bfs"])
 def test_unsolvable_raises(tmp_path, name):
-    # These prove it: UP's UNSOLVABLE_PROVEN, or tarski-bfs's exhaustive search.
+    # These prove it: UP's UNSOLVABLE_PROVEN, or bfs's exhaustive search.
     with pytest.raises(UnsolvableError, match="no plan|unsolvable"):
         solve(_unsolvable(tmp_path), name, timeout=60)
 
@@ -86,7 +88,7 @@ def test_unsolvable_raises(tmp_path, name):
 @pytest.mark.parametrize("name,timeout", [("pyperplan", 60), ("pyperplan", None), ("symk-opt", 60)])
 def test_no_plan_without_proof_is_not_unsolvable(tmp_path, name, timeout):
     # pyperplan (through up-pyperplan) and SymK answer UNSOLVABLE_INCOMPLETELY here: no plan, no proof.
-    with pytest.raises(NoPlanFoundError, match="did not prove") as info:
+    with pytest.raises(NoPlanFoundError, match="no plan found, not proven unsolvable") as info:
         solve(_unsolvable(tmp_path), name, timeout=timeout)
     assert not isinstance(info.value, UnsolvableError)
     assert isinstance(info.value, PlanningError)
@@ -106,7 +108,7 @@ def test_state_limit_is_not_a_timeout(flags_task):
 def test_timeout_raises(flags_task):
     # A time-out far below what any search needs.
     with pytest.raises(PlannerTimeoutError, match="raise"):
-        solve(flags_task, "tarski-bfs", timeout=1e-6)
+        solve(flags_task, "bfs", timeout=1e-6)
 
 
 def test_pyperplan_timeout_runs_in_child(flags_task):
@@ -199,7 +201,7 @@ def test_missing_planner_says_what_to_install(flags_task):
             solve(flags_task, "not-here")
         assert any(p.name == "not-here" and not p.available for p in planners())
     finally:
-        del _REGISTRY["not-here"]
+        unregister_backend("not-here")
 
 
 def test_credits_do_not_print(flags_task, capfd):

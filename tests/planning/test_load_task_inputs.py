@@ -29,7 +29,7 @@ def test_text_gives_the_same_task_as_the_files(flags_task, reader):
     _same_task(load_task(str(FLAGS_DOMAIN), PROBLEM_TEXT, reader=reader), flags_task)
 
 
-@pytest.mark.parametrize("planner", ["tarski-bfs", "fast-downward-opt"])
+@pytest.mark.parametrize("planner", ["bfs", "fast-downward-opt"])
 def test_planners_solve_a_task_read_from_text(flags_task, planner):
     task = load_task(DOMAIN_TEXT, PROBLEM_TEXT)
     plan = solve(task, planner)

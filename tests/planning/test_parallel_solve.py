@@ -106,7 +106,7 @@ def test_eight_solves_at_once_in_one_folder_give_eight_valid_plans(tmp_path):
     assert _listing(shared) == sentinels, "a planner wrote into the current folder"
 
 
-BACKENDS = [p.name for p in planners()]
+BACKENDS = [p.name for p in planners() if p.installed]
 
 
 @pytest.mark.parametrize("name", BACKENDS)
@@ -132,12 +132,14 @@ CLEANUP_CHILD = textwrap.dedent("""
     task = load_task(domain, problem)
     bad = load_task(domain, unsolvable)
     for p in planners():
+        if not p.installed:
+            continue
         if p.name == "file":
             solve(task, "file", plan_file=plan_file)
             continue
         solve(task, p.name, timeout=120)
         try:
-            solve(bad, p.name, timeout=120)
+            solve(bad, p.name, timeout=20)  # aries searches on until its time-out
         except PlanningError:
             pass
         else:

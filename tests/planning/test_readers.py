@@ -103,8 +103,9 @@ def _write(tmp_path, name, text):
     ],
 )
 def test_undefined_names_are_named_with_position(tmp_path, old, new, where, expect):
-    # planshape's own name check catches these before any reader runs, so the reader does not matter:
-    # the error is the check's (the same from check_files alone), and it names no reader.
+    # The reader rejects these; planshape's own name check then says why, with the position and the
+    # closest known name, so the reader does not matter: the error is the check's (the same from
+    # check_files alone), and it names no reader.
     src = FLAGS_PROBLEM if where == "problem" else FLAGS_DOMAIN
     text = src.read_text()
     assert old in text
@@ -179,15 +180,20 @@ def test_misspelt_action_keyword(tmp_path):
 
 @pytest.mark.parametrize("reader", ["up", "tarski"])
 def test_rejection_by_both_readers_names_the_chosen_one_first(tmp_path, reader):
-    # (either ...) types pass the name check; neither reader accepts them.
-    bad = _write(tmp_path, "d.pddl", FLAGS_DOMAIN.read_text().replace("(robot-in ?a - area)",
-                                                                     "(robot-in ?a - (either area flag))"))
+    # A number among the effects passes the name check; neither reader accepts it, and
+    # unified-planning's message has no position: the error still names the file and a line.
+    text = FLAGS_DOMAIN.read_text()
+    bad = _write(tmp_path, "d.pddl", text.replace("(taken ?f)))", "(taken ?f) 3))", 1))
     check_files(str(bad), str(FLAGS_PROBLEM))
     other = "tarski" if reader == "up" else "up"
     with pytest.raises(PDDLError) as info:
         load_task(bad, FLAGS_PROBLEM, reader=reader)
     assert info.value.reason.startswith(f"{LABEL[reader]} rejects")
     assert f"{LABEL[other]} rejects it too" in info.value.reason
+    assert info.value.path == str(bad)
+    assert info.value.line is not None
+    if reader == "tarski":
+        assert info.value.line == text[: text.index("(taken ?f)))")].count("\n") + 1
 
 
 def test_errors_share_one_root():

@@ -31,5 +31,5 @@ def test_nesting_below_the_limit_still_reads_and_solves(tmp_path):
     assert parse_sexpr(path).head() == "define"
     from planshape import solve
 
-    plan = solve(load_task(FLAGS_DOMAIN, path), "tarski-bfs", timeout=60)
+    plan = solve(load_task(FLAGS_DOMAIN, path), "bfs", timeout=60)
     assert load_task(FLAGS_DOMAIN, path).goal <= plan.states[-1]

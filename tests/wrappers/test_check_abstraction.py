@@ -70,7 +70,7 @@ def test_given_actions_follow_a_route():
 
 
 def test_a_fluent_never_reported_is_a_start_mismatch_problem(corridor_task):
-    plan = planshape.solve(corridor_task, "tarski-bfs")
+    plan = planshape.solve(corridor_task, "bfs")
     assert corridor_task.is_goal(plan.states[-1])
     pot = planshape.build_potential("plan", corridor_task, plan)  # compared on every fluent, key-in included
     env = ShapeReward(TimeLimit(Corridor(), 20), pot, 0.9, abstraction=corridor_atoms, task=corridor_task)

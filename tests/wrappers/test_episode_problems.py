@@ -30,7 +30,7 @@ from planshape.envs.taxi import (
 from planshape.planning.plan import execute
 from planshape.resources import pddl_path
 
-FAST = dict(planner="tarski-bfs", reader="tarski")
+FAST = dict(planner="bfs", reader="tarski")
 MOVES = {(1, 0): 0, (-1, 0): 1, (0, 1): 2, (0, -1): 3}
 
 
@@ -234,7 +234,7 @@ def test_a_combination_follows_the_episode_too():
 
 def test_shape_env_takes_pddl_text_and_a_task(flags_task):
     env = shape_env(gym.make("planshape/FlagMaze-v0"), FLAGS_DOMAIN.read_text(), FLAGS_PROBLEM.read_text(),
-                    abstraction=flag_maze_abstraction, gamma=0.99, planner="tarski-bfs")
+                    abstraction=flag_maze_abstraction, gamma=0.99, planner="bfs")
     assert env.plan.length == 16 and env.task.goal == flags_task.goal
     env2 = shape_env(gym.make("planshape/FlagMaze-v0"), flags_task, abstraction=flag_maze_abstraction, gamma=0.99,
                      plan=env.plan)
@@ -244,7 +244,7 @@ def test_shape_env_takes_pddl_text_and_a_task(flags_task):
 
 def test_shape_env_replays_a_given_plan_on_its_task(flags_task):
     other = planshape.load_task(pddl_path("taxi/domain.pddl"), pddl_path("taxi/problem.pddl"))
-    taxi_plan = planshape.solve(other, "tarski-bfs")
+    taxi_plan = planshape.solve(other, "bfs")
     with pytest.raises(PlanValidationError):
         shape_env(gym.make("planshape/FlagMaze-v0"), flags_task, abstraction=flag_maze_abstraction, gamma=0.99,
                   plan=taxi_plan)

@@ -43,7 +43,7 @@ def _optimal_policy(gamma, phi=None):
 
 @pytest.mark.parametrize("name", list(POTENTIALS))
 def test_static_potentials_keep_the_optimal_policy(corridor_task, name):
-    plan = solve(corridor_task, "tarski-bfs")
+    plan = solve(corridor_task, "bfs")
     extra = {"end_atoms": ["in(left)"], "count_predicates": ["has-key"]} if name == "mdp-return" else {}
     pot = build_potential(name, corridor_task, plan, scale=3.0, predicates=ABS.predicates, **extra)
     if not pot.is_static:

@@ -20,7 +20,7 @@ PREDS = ("robot-in", "taken")
 
 @pytest.fixture(scope="module")
 def corridor_plan(corridor_task):
-    plan = planshape.solve(corridor_task, "tarski-bfs")
+    plan = planshape.solve(corridor_task, "bfs")
     assert corridor_task.is_goal(plan.states[-1])  # replayed to the goal
     return plan
 

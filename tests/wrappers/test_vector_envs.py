@@ -117,7 +117,7 @@ def _run_sb3(vec, actions: np.ndarray) -> tuple[np.ndarray, list]:
 
 def _flag_prepared() -> planshape.PreparedShaping:
     return planshape.prepare_shaping(FLAGS_DOMAIN, FLAGS_PROBLEM, abstraction=flag_maze_abstraction, gamma=0.99,
-                                     planner="tarski-bfs")
+                                     planner="bfs")
 
 
 def _taxi_starts() -> list:
@@ -128,7 +128,7 @@ def _taxi_starts() -> list:
 def _taxi_prepared() -> planshape.PreparedShaping:
     # Planned in the parent: every start problem the workers will meet.
     return planshape.prepare_shaping(taxi_domain_path(), taxi_problem, abstraction=taxi_abstraction, gamma=0.99,
-                                     planner="tarski-bfs", reader="tarski", precompute=_taxi_starts())
+                                     planner="bfs", reader="tarski", precompute=_taxi_starts())
 
 
 CASES = {
@@ -229,7 +229,7 @@ def test_sb3_subproc_vec_env(case, start_method):
 def test_a_worker_that_plans_fails():
     # The guard of the tests above is real: a problem not planned ahead makes a worker plan, and fails.
     prepared = planshape.prepare_shaping(taxi_domain_path(), taxi_problem, abstraction=taxi_abstraction, gamma=0.99,
-                                         planner="tarski-bfs", reader="tarski")
+                                         planner="bfs", reader="tarski")
     env = ShapedEnvFactory(prepared, "Taxi-v4")()
     with pytest.raises(PlanningForbidden):
         env.reset(seed=0)

@@ -27,7 +27,7 @@ CORRIDOR_ABS = Abstraction(corridor_atoms, predicates=["in", "has-key"], name="c
 
 def _corridor(env: gym.Env | None = None, **kwargs) -> ShapeReward:
     shaped = planshape.shape_env(env if env is not None else Corridor(), DOMAIN, PROBLEM, abstraction=CORRIDOR_ABS,
-                                 gamma=0.99, planner="tarski-bfs", **kwargs)
+                                 gamma=0.99, planner="bfs", **kwargs)
     assert shaped.task.is_goal(shaped.plan.states[-1])  # the plan is replayed to the goal
     return shaped
 

@@ -1,62 +1,59 @@
 r"""Planner backends, one registry.
 
 Each backend turns a :class:`~planshape.planning.task.Task` into a validated
-:class:`~planshape.planning.plan.Plan`. Backends are imported lazily, so a missing
-planner costs nothing until it is asked for, and then says what to install.
+:class:`~planshape.planning.plan.Plan`. The registry holds:
 
-=====================  ===========  =========================================================
-name                   guarantee    what runs
-=====================  ===========  =========================================================
-``pyperplan``          satisficing  pyperplan through unified-planning (up-pyperplan)
-``fast-downward``      satisficing  Fast Downward (lama-first) through unified-planning
-``fast-downward-opt``  optimal      Fast Downward (A*, admissible heuristic) through UP
-``symk-opt``           optimal      SymK symbolic search through unified-planning
-``tarski-bfs``         optimal*     tarski's grounding, then breadth-first search here
-``file``               (as given)   a plan file the user brings, validated step by step
-=====================  ===========  =========================================================
+* every **one-shot planner of unified-planning's engine factory** that is installed, under its UP name
+  (``fast-downward``, ``fast-downward-opt``, ``symk``, ``symk-opt``, ``pyperplan``, ``pyperplan-opt``, and with
+  ``pip install "planshape[planners]"``: ``enhsp``, ``enhsp-opt``, ``enhsp-any``, ``tamer``, ``lpg``,
+  ``lpg-anytime``, ``lpg-repairer``, ``aries``); found lazily, on the first :func:`planners` or on the first
+  name the static registry does not know, so ``import planshape`` builds no factory. Known engines that are
+  not installed are listed too, with what to install;
+* ``bfs``: breadth-first search over planshape's own grounding (:mod:`planshape.planning.bfs`);
+  ``tarski-bfs`` is a deprecated alias of it;
+* ``file``: a plan file the user brings, validated step by step;
+* backends registered with :func:`register_up_engine` (a UP engine under a name of one's own) or
+  :func:`register_backend` (any planner).
 
-\\* optimal in plan length; on tasks with action costs it is only satisficing.
+A UP engine's plan is labelled optimal only when the engine returned ``SOLVED_OPTIMALLY`` or declares the
+optimality guarantee for the task's kind (UP's engine metadata), never by a registry flag. With a time-out,
+every UP engine runs in a child process that is killed, with every process it started, at the deadline.
+Every plan is replayed by planshape and validated by UP's plan validator
+(:func:`~planshape.planning.plan.validate_plan`) before :func:`solve` returns it.
 
-Planner processes (Fast Downward, SymK) run in a private temporary folder each, removed afterwards,
-so solves started at once in one current folder never see each other's files and nothing is
+Planner processes (Fast Downward, SymK, ENHSP, LPG) run in a private temporary folder each, removed
+afterwards, so solves started at once in one current folder never see each other's files and nothing is
 written into the current folder.
 """
 
 from __future__ import annotations
 
-import contextlib
-import functools
 import importlib.util
-import multiprocessing
-import os
-import shutil
-import signal
-import sys
-import tempfile
 import time
 import warnings
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from planshape.errors import (
+    BackendNameError,
     ConfigurationError,
     NoPlanFoundError,
     PlannerNotInstalledError,
     PlannerTimeoutError,
+    PlannerUnsupportedError,
     PlanningError,
     UnknownPlannerError,
     UnsolvableError,
 )
 from planshape.planning.names import closest
-from planshape.planning.plan import OPTIMAL, SATISFICING, Plan, make_plan
+from planshape.planning.plan import OPTIMAL, SATISFICING, Plan, make_plan, validate_plan
 from planshape.planning.task import Task
 
-if TYPE_CHECKING:
-    from unified_planning.engines import PlanGenerationResultStatus
-
 Solver = Callable[[Task, "float | None", dict], Plan]
+"""``solver(task, timeout, options) -> Plan``; ``options`` holds ``backend`` (the name asked for, to label
+the plan with), ``seed`` and ``plan_file``."""
 
 
 @dataclass(frozen=True)
@@ -66,51 +63,203 @@ class Backend:
     Attributes:
         name: the registry key.
         description: one line for listings.
-        optimal: whether the backend guarantees optimal plans.
+        optimal: whether the backend guarantees optimal plans; ``None`` for a UP engine, whose guarantee
+            comes from its metadata (per kind of task).
         requires: Python modules that must be importable for it to run.
         install_hint: what to install when they are missing.
-        solver: ``solver(task, timeout, options) -> Plan``.
+        solver: ``solver(task, timeout, options) -> Plan`` (see :data:`Solver`).
         up_engine: the unified-planning engine name, for UP backends.
+        deterministic: whether it returns the same plan in every run and process (``None``: not measured).
+        optimal_for: ``optimal_for(task) -> bool``, whether its plan for this task is guaranteed optimal
+            (``None``: ``optimal`` for every task).
+        source: ``"planshape"``, ``"unified-planning"`` (found in UP's factory) or ``"user"``.
     """
 
     name: str
     description: str
-    optimal: bool
+    optimal: bool | None
     requires: tuple[str, ...]
     install_hint: str
     solver: Solver
     up_engine: str | None = None
+    deterministic: bool | None = None
+    optimal_for: Callable[[Task], bool] | None = None
+    source: str = "user"
 
     def available(self) -> bool:
-        """Whether the backend can run here."""
-        return all(importlib.util.find_spec(m) is not None for m in self.requires)
+        """Whether the backend can run here (for a UP engine: whether UP's factory has it)."""
+        if not all(importlib.util.find_spec(m) is not None for m in self.requires):
+            return False
+        if self.up_engine is None:
+            return True
+        from planshape.planning.engines import engine_installed
+
+        return engine_installed(self.up_engine)
+
+    def guarantees_optimal(self, task: Task) -> bool:
+        """Whether this backend's plan for ``task`` is guaranteed optimal (in cost)."""
+        if self.optimal_for is not None:
+            return bool(self.optimal_for(task))
+        if self.up_engine is not None and self.optimal is None:
+            from planshape.planning.engines import guarantees_optimal
+
+            return guarantees_optimal(self.up_engine, _up_problem(task).kind)
+        return bool(self.optimal)
 
 
 @dataclass(frozen=True)
 class PlannerInfo:
-    """A row of :func:`planners`."""
+    """A row of :func:`planners`.
+
+    Attributes:
+        name: the backend name, for :func:`solve`, ``shape_env`` and configs.
+        installed: whether it runs here.
+        optimal: whether it declares an optimality guarantee (for a UP engine: for the kinds of task it
+            supports, UP's metadata; ``None`` when it is not installed and cannot be asked). Per task, use
+            :meth:`optimal_for`.
+        deterministic: whether it returns the same plan in every run and process, with the seed
+            :func:`solve` passes where the engine takes one; ``None``: not measured.
+        seeded: whether :func:`solve` passes its ``seed`` to the planner.
+        description: one line.
+        install_hint: what to install when it is not installed (empty when it is).
+        up_engine: the unified-planning engine it runs, or ``None``.
+        source: ``"planshape"``, ``"unified-planning"`` or ``"user"``.
+    """
 
     name: str
-    available: bool
-    optimal: bool
+    installed: bool
+    optimal: bool | None
+    deterministic: bool | None
+    seeded: bool
     description: str
     install_hint: str
+    up_engine: str | None = None
+    source: str = "planshape"
+    _backend: Backend | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def available(self) -> bool:
+        """The same as ``installed`` (the older name)."""
+        return self.installed
+
+    def optimal_for(self, task: Task) -> bool:
+        """Whether the planner's plan for this task is guaranteed optimal (False when it is not installed)."""
+        if not self.installed or self._backend is None:
+            return False
+        return self._backend.guarantees_optimal(task)
 
 
 _REGISTRY: dict[str, Backend] = {}
+#: Deprecated names: the backend each stands for.
+_ALIASES: dict[str, str] = {"tarski-bfs": "bfs"}
 
 
-def register_backend(backend: Backend) -> None:
-    """Add a backend to the registry (a later registration of the same name replaces it)."""
+def _add(backend: Backend) -> None:
     _REGISTRY[backend.name] = backend
 
 
+def _check_name(name: Any, replace: bool) -> None:
+    if not isinstance(name, str) or not name or any(c.isspace() for c in name):
+        raise BackendNameError(f"a backend name must be a non-empty string without spaces, got {name!r}")
+    _discover()
+    taken = name in _REGISTRY or name in _ALIASES
+    if taken and not replace:
+        what = f"the deprecated alias of {_ALIASES[name]!r}" if name in _ALIASES else repr(_REGISTRY[name].description)
+        raise BackendNameError(
+            f"a backend named {name!r} is already registered ({what}); choose another name, or pass "
+            "replace=True to replace it"
+        )
+
+
+def register_backend(backend: Backend, *, replace: bool = False) -> None:
+    """Register a planner backend of one's own (any planner, in or outside unified-planning).
+
+    Args:
+        backend: the backend; its ``solver(task, timeout, options)`` returns a
+            :class:`~planshape.planning.plan.Plan` (make it with :func:`~planshape.planning.plan.make_plan`,
+            which replays the actions). :func:`solve` validates the plan again before returning it.
+        replace: replace a backend of the same name; without it a taken name is an error.
+
+    Raises:
+        BackendNameError: the name is taken (also by a UP engine or a deprecated alias) and ``replace`` is
+            false, or it is not a usable name.
+    """
+    if not isinstance(backend, Backend):
+        raise ConfigurationError(f"register_backend needs a Backend, got {type(backend).__name__}: {backend!r}")
+    _check_name(backend.name, replace)
+    _add(backend)
+
+
+def unregister_backend(name: str) -> None:
+    """Remove a registered backend.
+
+    Raises:
+        UnknownPlannerError: no backend has that name.
+    """
+    get_backend(name)
+    del _REGISTRY[name]
+
+
+def register_up_engine(
+    name: str,
+    engine: str,
+    *,
+    description: str | None = None,
+    deterministic: bool | None = None,
+    replace: bool = False,
+) -> Backend:
+    """Register a unified-planning engine under a planshape name (several names may run one engine).
+
+    The engine is any one-shot planner in UP's factory, including one added with
+    ``get_environment().factory.add_engine(...)``. Its plans are labelled optimal when it declares the
+    guarantee for the task's kind, as for the engines found in the factory.
+
+    Args:
+        name: the planshape name (for :func:`solve`, ``shape_env``, configs).
+        engine: the UP factory name of the engine.
+        description: one line for ``planshape planners``.
+        deterministic: whether it returns the same plan every run; default: what planshape measured for
+            that engine, else ``None`` (not measured).
+        replace: replace a backend of the same name.
+
+    Returns:
+        the registered backend.
+
+    Raises:
+        BackendNameError: the name is taken and ``replace`` is false.
+        UnknownPlannerError: UP's factory has no one-shot planner of that name and planshape knows no
+            package that provides it.
+    """
+    from planshape.planning.engines import DETERMINISTIC, UP_PLANNER_PACKAGES, install_hint, oneshot_engines
+
+    if not isinstance(engine, str) or (engine not in oneshot_engines() and engine not in UP_PLANNER_PACKAGES):
+        raise UnknownPlannerError(
+            f"unified-planning's factory has no one-shot planner named {engine!r} "
+            f"({closest(str(engine), oneshot_engines())}); installed: {', '.join(oneshot_engines())}"
+        )
+    _check_name(name, replace)
+    backend = _up_backend(
+        name, engine, description or f"unified-planning's {engine}",
+        DETERMINISTIC.get(engine) if deterministic is None else deterministic, install_hint(engine), "user",
+    )
+    _add(backend)
+    return backend
+
+
 def get_backend(name: str) -> Backend:
-    """The backend of a name.
+    """The backend of a name (a deprecated alias warns and gives the backend it stands for).
 
     Raises:
         UnknownPlannerError: no backend has that name (names the closest).
     """
+    if not isinstance(name, str):
+        raise UnknownPlannerError(f"a planner name is a string, got {type(name).__name__}: {name!r}")
+    if name in _ALIASES:
+        warnings.warn(f"planner {name!r} is deprecated and runs {_ALIASES[name]!r} (breadth-first search over "
+                      f"planshape's grounding); use planner={_ALIASES[name]!r}", DeprecationWarning, stacklevel=3)
+        name = _ALIASES[name]
+    if name not in _REGISTRY:
+        _discover()
     try:
         return _REGISTRY[name]
     except KeyError:
@@ -121,8 +270,25 @@ def get_backend(name: str) -> Backend:
 
 
 def planners() -> list[PlannerInfo]:
-    """The registered backends, with whether each is available here."""
-    return [PlannerInfo(b.name, b.available(), b.optimal, b.description, b.install_hint) for b in _REGISTRY.values()]
+    """Every backend: planshape's, every one-shot planner of UP's factory, known ones not installed, users'.
+
+    Deprecated aliases are not listed.
+    """
+    from planshape.planning.engines import takes_seed
+
+    _discover()
+    out = []
+    for b in list(_REGISTRY.values()):
+        installed = b.available()
+        optimal = b.optimal
+        if optimal is None and b.up_engine is not None and installed:
+            from planshape.planning.engines import declares_optimal
+
+            optimal = declares_optimal(b.up_engine)
+        seeded = b.up_engine is not None and takes_seed(b.up_engine)
+        out.append(PlannerInfo(b.name, installed, optimal, b.deterministic, seeded, b.description,
+                               "" if installed else b.install_hint, b.up_engine, b.source, b))
+    return out
 
 
 #: The longest time-out :func:`solve` accepts, in seconds (about 11.6 days): the waits on planner
@@ -136,6 +302,7 @@ def solve(
     *,
     timeout: float | None = 60.0,
     plan_file: str | Path | None = None,
+    seed: int | None = 0,
 ) -> Plan:
     """Solve a task with a registered backend and return the validated plan.
 
@@ -143,18 +310,30 @@ def solve(
         task: the task, from :func:`planshape.load_task`.
         planner: a backend name (see :func:`planners`).
         timeout: seconds before :class:`~planshape.errors.PlannerTimeoutError`, positive and at most
-            :data:`MAX_TIMEOUT` (nan and inf are refused); ``None`` waits.
+            :data:`MAX_TIMEOUT` (nan and inf are refused); ``None`` waits. It covers all the backend does
+            (writing the task for the planner, grounding, search); a UP engine runs in a child process that
+            is killed, with everything it started, at the deadline.
         plan_file: with ``planner="file"``, the IPC plan file to read.
+        seed: given to planners that take one (LPG's ``-seed``; see ``PlannerInfo.seeded``), so that the
+            same seed gives the same plan; a non-negative int, or ``None`` for the planner's own choice
+            (LPG: the clock). Planners that take none and vary are marked ``deterministic=False``.
 
     A planner process runs in a private folder under the system's temporary folder (``TMPDIR``),
     removed when it ends, also on an error or a time-out; solves may run at once in one current
     folder (e.g. in the workers of a vectorised env), and none writes into it.
 
+    The plan is replayed to the goal by planshape and validated by unified-planning's plan validator where
+    one supports the task (``Plan.validated_by``).
+
     Raises:
         UnknownPlannerError: no backend has that name.
-        PlannerNotInstalledError: the backend is not installed here.
+        PlannerNotInstalledError: the backend is not installed here (the message says what to install).
+        PlannerUnsupportedError: the planner does not support a feature of the task (it names them).
         UnsolvableError: the planner proved that no plan reaches the goal.
+        NoPlanFoundError: the planner stopped without a plan and without a proof ("no plan found, not
+            proven unsolvable").
         PlannerTimeoutError: the planner ran out of time.
+        ValidatorDisagreementError: planshape's replay and UP's validator disagree on the plan.
         PlanningError: any other planner failure; each error says what to do in its message.
     """
     if timeout is not None and (
@@ -164,14 +343,17 @@ def solve(
             f"timeout must be a positive number of seconds up to {MAX_TIMEOUT:g}, or None to wait without a "
             f"limit, got {timeout!r}"
         )
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31):
+        raise ConfigurationError(f"seed must be an int in [0, 2**31) or None, got {seed!r}")
     backend = get_backend(planner)
-    if plan_file is not None and planner != "file":
+    if plan_file is not None and backend.name != "file":
         raise ConfigurationError(f"plan_file is only read by planner='file', got planner={planner!r}")
     if not backend.available():
-        raise PlannerNotInstalledError(
-            f"planner {planner!r} is not installed here: {backend.install_hint}"
-        )
-    return backend.solver(task, timeout, {"plan_file": plan_file})
+        raise PlannerNotInstalledError(f"planner {planner!r} is not installed here: {backend.install_hint}")
+    plan = backend.solver(task, timeout, {"plan_file": plan_file, "backend": planner, "seed": seed})
+    if not any(v.startswith("up:") for v in plan.validated_by):
+        plan = validate_plan(task, plan)
+    return plan
 
 
 # ----------------------------------------------------------------------------- unified-planning backends
@@ -185,328 +367,170 @@ def _up_problem(task: Task) -> Any:
     return read_up_problem(task.domain_path, task.problem_path)
 
 
-def _up_plan_actions(plan: Any) -> list[tuple[str, ...]]:
-    return [
-        (ai.action.name, *(p.object().name if p.is_object_exp() else str(p) for p in ai.actual_parameters))
-        for ai in plan.actions
-    ]
+def _can_fork() -> bool:
+    import multiprocessing
+
+    return "fork" in multiprocessing.get_all_start_methods()
 
 
-def _status_enum() -> type[PlanGenerationResultStatus]:
-    from unified_planning.engines import PlanGenerationResultStatus
-
-    return PlanGenerationResultStatus
-
-
-# ----------------------------------------------------------------------------- private working folders
-#
-# Fast Downward and SymK write their intermediate files (output.sas) into the folder they run in, and
-# unified-planning starts them (PDDLPlanner._solve -> subprocess.Popen, no cwd=) in the caller's current
-# folder. Planners started at once in one folder (a SubprocVecEnv of shaped envs) then read each other's
-# output.sas: false "unsolvable" proofs, invalid plans, crashes. So every run gets a private folder that is
-# removed afterwards. How the planner gets into it:
-# - not os.chdir: the current folder belongs to the whole process, its other threads included;
-# - not a forked child per run that changes its own folder: forking a process with threads (torch, SB3's
-#   workers) can deadlock, and Windows has no fork;
-# - not an engine option: up-fast-downward passes no driver option through (FD's --sas-file would
-#   cover only one file anyway), and UP's own temporary folder only holds the PDDL and plan files;
-# - so the engine's command line is prefixed with a tiny launcher that enters the private folder and
-#   execs the planner. The planner process keeps the pid (and the session) UP started, so UP's time-out
-#   still kills its process group, and the launcher is the only process whose folder changes. Its cost is
-#   one interpreter start-up without site (about 20 ms) per planner run.
-# Backends that run in this process (pyperplan, tarski-bfs, file) start no planner process and write no file.
-
-_LAUNCHER = (
-    "import os, sys\n"
-    "os.chdir(sys.argv[1])\n"
-    # Windows has no exec that keeps the pid, the pipes and the exit code: run the planner and forward.
-    "if os.name == 'nt':\n"
-    "    import subprocess\n"
-    "    sys.exit(subprocess.call(sys.argv[2:]))\n"
-    "os.execv(sys.argv[2], sys.argv[2:])\n"
-)
-
-
-@contextlib.contextmanager
-def _private_folder() -> Iterator[str]:
-    """A fresh folder under the system's temporary folder (``TMPDIR``), removed on the way out.
-
-    Removed also after an error or a time-out; a planner process that is still dying may write into it
-    for a moment after it was killed, hence the retries.
-    """
-    path = tempfile.mkdtemp(prefix="planshape-planner-")
-    try:
-        yield path
-    finally:
-        for attempt in range(5):
-            try:
-                shutil.rmtree(path)
-                break
-            except FileNotFoundError:
-                break
-            except OSError:
-                time.sleep(0.05 * (attempt + 1))
-        else:
-            warnings.warn(f"could not remove the planner's working folder {path}; remove it by hand",
-                          stacklevel=3)
-
-
-def _launch_in(workdir: str, make_cmd: Callable[..., list[str]], *args: Any) -> list[str]:
-    cmd = list(make_cmd(*args))
-    # The launcher changes folder before it execs cmd[0]: a relative program path would then be wrong.
-    program = cmd[0] if os.path.isabs(cmd[0]) else (shutil.which(cmd[0]) or os.path.abspath(cmd[0]))
-    return [sys.executable, "-I", "-S", "-c", _LAUNCHER, workdir, program, *cmd[1:]]
-
-
-def _run_planner_in(planner: Any, workdir: str) -> None:
-    """Make a unified-planning engine start its planner process in ``workdir`` (see the comment above).
-
-    Raises:
-        PlanningError: the engine starts a planner process but not through the hook this relies on
-            (a unified-planning release that changed it); running it anyway would write into the
-            current folder.
-    """
-    from unified_planning.engines import PDDLPlanner
-
-    if not isinstance(planner, PDDLPlanner):
-        return  # an engine in this process (pyperplan): it starts no planner process
-    hooks = [name for name in ("_get_cmd", "_get_anytime_cmd") if callable(getattr(planner, name, None))]
-    if "_get_cmd" not in hooks:
-        raise PlanningError(
-            f"{type(planner).__name__} has no _get_cmd, so planshape cannot give it a private working folder "
-            "and will not let it write into the current folder; install the unified-planning version "
-            "planshape requires (see pyproject.toml)"
-        )
-    for name in hooks:
-        # An instance attribute shadows the class's method, for this engine object only.
-        setattr(planner, name, functools.partial(_launch_in, workdir, getattr(planner, name)))
-
-
-def _up_solve_raw(
-    engine: str, problem: Any, timeout: float | None, workdir: str | None = None
-) -> tuple[PlanGenerationResultStatus, list[tuple[str, ...]], str]:
-    """Run a UP engine; return (its result status, the plan's actions, log text).
-
-    ``workdir``: the folder the planner process runs in; ``None`` makes a private one for this run.
-    """
-    from unified_planning.shortcuts import OneshotPlanner, get_environment
-
-    env = get_environment()
-    env.credits_stream = None  # the engines' credit banners stay quiet
-    with contextlib.ExitStack() as stack:
-        if workdir is None:
-            workdir = stack.enter_context(_private_folder())
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # e.g. pyperplan's "does not support timeout"
-            with OneshotPlanner(name=engine) as planner:
-                _run_planner_in(planner, workdir)
-                result = planner.solve(problem, timeout=timeout, output_stream=None)
-    logs = "\n".join(str(log.message) for log in (result.log_messages or []))
-    actions = _up_plan_actions(result.plan) if result.plan is not None else []
-    return result.status, actions, logs
-
-
-_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
-
-
-def _die_with_parent() -> None:
-    """Ask Linux to SIGKILL this process when its parent dies (elsewhere: nothing to do)."""
-    if not sys.platform.startswith("linux"):
-        return
-    import ctypes
-
-    with contextlib.suppress(OSError, AttributeError):
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-
-
-def _forked(engine: str, problem: Any, timeout: float | None, conn: Any, workdir: str | None = None) -> None:
-    # Killed with the parent: a parent that is SIGKILLed cannot stop the child, and a child of
-    # its own session is not reached by a signal to the parent's process group either.
-    parent = os.getppid()
-    _die_with_parent()
-    if os.getppid() != parent:  # the parent died before prctl took effect
-        os._exit(1)
-    # A session of its own, so that the parent can stop this process and anything it starts at once.
-    with contextlib.suppress(OSError):
-        os.setsid()
-    try:
-        conn.send(("ok", _up_solve_raw(engine, problem, timeout, workdir)))
-    except Exception as exc:  # report, the parent raises
-        conn.send(("error", f"{type(exc).__name__}: {exc}"))
-    finally:
-        conn.close()
-
-
-def _stop(proc: Any) -> None:
-    """Kill a child started by :func:`_run_in_child` (and its process group) and reap it."""
-    if proc.is_alive():
-        with contextlib.suppress(OSError):
-            os.killpg(proc.pid, signal.SIGKILL)  # the child leads its own group once setsid ran
-        with contextlib.suppress(OSError):
-            proc.kill()
-    proc.join()
-
-
-def _run_in_child(
-    engine: str, problem: Any, timeout: float, workdir: str | None = None
-) -> tuple[PlanGenerationResultStatus, list[tuple[str, ...]], str]:
-    """Run a UP engine in a forked child, stopped after ``timeout`` seconds.
-
-    For engines that ignore UP's timeout (pyperplan): the child gets the timeout too, for an
-    engine that honours it, and the parent kills the child when it has not answered in time.
-    """
-    status = _status_enum()
-    ctx = multiprocessing.get_context("fork")
-    parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_forked, args=(engine, problem, timeout, child, workdir), daemon=True)
-    proc.start()
-    child.close()
-    try:
-        if not parent.poll(timeout):
-            return status.TIMEOUT, [], ""
-        try:
-            kind, payload = parent.recv()
-        except EOFError:
-            kind, payload = "died", None
-    finally:
-        _stop(proc)
-        parent.close()
-    if kind == "died":
-        raise PlanningError(f"{engine} stopped without an answer (exit code {proc.exitcode})")
-    if kind == "error":
-        raise PlanningError(f"{engine} failed: {payload}")
-    return payload
-
-
-def _guarantees_optimal(engine: str, problem: Any) -> bool:
-    """Whether the UP engine declares a cost-optimality guarantee for this problem's kind.
-
-    Fast Downward's and SymK's optimal configurations answer ``SOLVED_SATISFICING`` for plans
-    they are guaranteed to have found optimally; their declared guarantee (UP's engine
-    metadata) is what tells.
-    """
-    from unified_planning.engines import OptimalityGuarantee
-    from unified_planning.shortcuts import get_environment
-
-    cls = get_environment().factory.engine(engine)
-    return bool(cls.satisfies(OptimalityGuarantee.SOLVED_OPTIMALLY) and cls.supports(problem.kind))
-
-
-def _make_up_solver(engine: str, native_timeout: bool) -> Solver:
+def _make_up_solver(engine: str) -> Solver:
     def solver(task: Task, timeout: float | None, options: dict) -> Plan:
-        status = _status_enum()
-        problem = _up_problem(task)
+        from planshape.planning import engines
+
+        name = options.get("backend", engine)
         start = time.perf_counter()
+        status = engines.status_enum()
+        problem = _up_problem(task)
+        # As unified-planning does for an engine chosen by name, an engine runs also on a task of a kind it does
+        # not declare (Fast Downward solves tasks with undefined numeric initial values correctly); its plan is
+        # validated twice anyway, but its failures and its proofs are read in that light.
+        missing = engines.unsupported_features(engine, problem.kind)
+        outside = f"{name} ({engine}) does not declare support for {', '.join(missing)}, which {task.name} uses"
+
+        def failed(detail: str) -> PlanningError:
+            if missing:
+                return PlannerUnsupportedError(f"{outside}, and it failed: {detail}; choose a planner that "
+                                               "supports them (planshape planners)")
+            return PlanningError(f"planner {name!r} failed on {task.name}: {detail}")
+
+        seed = options.get("seed")
         # Made here, in this process, so that it is removed even when a child running the engine is killed.
-        with _private_folder() as workdir:
-            if timeout is not None and not native_timeout:
-                result, actions, logs = _run_in_child(engine, problem, timeout, workdir)
-            else:
+        with engines.private_folder() as workdir:
+            if timeout is not None and _can_fork():
+                remaining = timeout - (time.perf_counter() - start)
+                if remaining <= 0:
+                    result, actions, logs = status.TIMEOUT, [], ""
+                else:
+                    try:
+                        result, actions, logs = engines.run_in_child(engine, problem, remaining, workdir, seed)
+                    except PlanningError as exc:
+                        raise failed(str(exc)) from None
+            else:  # no time-out to enforce (or no fork here: the engine's own time-out)
                 try:
-                    result, actions, logs = _up_solve_raw(engine, problem, timeout, workdir)
-                except PlanningError:
-                    raise
+                    result, actions, logs = engines.run_engine(engine, problem, timeout, workdir, seed)
+                except PlanningError as exc:
+                    raise failed(str(exc)) from None
                 except Exception as exc:
-                    raise PlanningError(
-                        f"planner {engine!r} failed on {task.name}: {type(exc).__name__}: {exc}"
-                    ) from None
+                    raise failed(f"{type(exc).__name__}: {exc}") from None
         wall = time.perf_counter() - start
         if result in (status.SOLVED_SATISFICING, status.SOLVED_OPTIMALLY):
             # Optimal when the engine says so for this plan, or guarantees it for this kind of task.
-            certified = result is status.SOLVED_OPTIMALLY or _guarantees_optimal(engine, problem)
-            label = OPTIMAL if certified else SATISFICING
-            return make_plan(task, actions, backend=_NAMES[engine], status=label, wall_time=wall)
+            certified = result is status.SOLVED_OPTIMALLY or engines.guarantees_optimal(engine, problem.kind)
+            plan = make_plan(task, actions, backend=name, status=OPTIMAL if certified else SATISFICING,
+                             wall_time=wall)
+            return validate_plan(task, plan, up_problem=problem)
+        if result is status.UNSOLVABLE_PROVEN and missing:
+            raise NoPlanFoundError(
+                f"no plan found, not proven unsolvable: {outside}, so its answer that the task has no plan is "
+                "not taken as a proof; try a planner that supports them, such as fast-downward-opt or bfs"
+            )
         if result is status.UNSOLVABLE_PROVEN:
             raise UnsolvableError(
-                f"{engine} proved that {task.name} has no plan; "
+                f"{name} proved that {task.name} has no plan; "
                 "check the goal, the initial state and the action preconditions"
             )
         if result is status.UNSOLVABLE_INCOMPLETELY:
             raise NoPlanFoundError(
-                f"{engine} found no plan for {task.name} but did not prove that none exists (its search is "
-                "incomplete); try a complete planner such as fast-downward-opt or tarski-bfs"
+                f"no plan found, not proven unsolvable: {name} stopped without a plan for {task.name} and did not "
+                "prove that none exists (its search is incomplete); try a complete planner such as "
+                "fast-downward-opt or bfs"
             )
         if result is status.TIMEOUT:
             within = f" within {timeout:g} s" if timeout is not None else ""
             raise PlannerTimeoutError(
-                f"{engine} found no plan for {task.name}{within}; raise timeout= or try another planner"
+                f"{name} found no plan for {task.name}{within}; raise timeout= or try another planner"
             )
-        detail = f": {logs.strip()[-500:]}" if logs.strip() else ""
-        raise PlanningError(f"{engine} ended with status {result.name} on {task.name}{detail}")
+        tail = " / ".join(line.strip() for line in logs.splitlines() if line.strip())[-500:]
+        detail = f" (its log ends: {tail})" if tail else ""
+        if result is status.UNSUPPORTED_PROBLEM:
+            raise PlannerUnsupportedError(f"{name} answered that it does not support {task.name}{detail}; choose "
+                                          "another planner (planshape planners)")
+        if missing:
+            raise failed(f"status {result.name}{detail}")
+        if result is status.MEMOUT:
+            raise PlanningError(f"{name} ran out of memory on {task.name}{detail}; try another planner")
+        raise PlanningError(f"{name} ended with status {result.name} on {task.name}{detail}")
 
     return solver
 
 
-_NAMES: dict[str, str] = {}
-
-
-def _register_up(name: str, engine: str, optimal: bool, package: str, module: str, native_timeout: bool,
-                 description: str) -> None:
-    _NAMES[engine] = name
-    register_backend(
-        Backend(
-            name=name,
-            description=description,
-            optimal=optimal,
-            requires=("unified_planning", module),
-            install_hint=f"pip install {package}  (it is a dependency of planshape; reinstall planshape)",
-            solver=_make_up_solver(engine, native_timeout),
-            up_engine=engine,
-        )
+def _up_backend(name: str, engine: str, description: str, deterministic: bool | None, hint: str,
+                source: str) -> Backend:
+    return Backend(
+        name=name,
+        description=description,
+        optimal=None,
+        requires=("unified_planning",),
+        install_hint=hint,
+        solver=_make_up_solver(engine),
+        up_engine=engine,
+        deterministic=deterministic,
+        source=source,
     )
 
 
-_register_up("pyperplan", "pyperplan", False, "up-pyperplan", "up_pyperplan", False,
-             "pyperplan (greedy best-first search) via unified-planning")
-_register_up("fast-downward", "fast-downward", False, "up-fast-downward", "up_fast_downward", True,
-             "Fast Downward, LAMA-first configuration, via unified-planning")
-_register_up("fast-downward-opt", "fast-downward-opt", True, "up-fast-downward", "up_fast_downward", True,
-             "Fast Downward, A* with an admissible heuristic, via unified-planning")
-_register_up("symk-opt", "symk-opt", True, "up-symk", "up_symk", True,
-             "SymK, optimal symbolic search, via unified-planning")
+_discovering = False
 
 
-# ----------------------------------------------------------------------------- tarski-bfs
+def _discover() -> None:
+    """Add every one-shot planner of UP's factory, and the known ones not installed, to the registry.
+
+    Names already registered are left as they are (planshape's, or a user's).
+    """
+    global _discovering
+    if _discovering:
+        return
+    _discovering = True
+    try:
+        from planshape.planning import engines
+
+        found = engines.oneshot_engines()
+        known = [e for e in engines.UP_PLANNER_PACKAGES if e not in found]
+        for engine in [*found, *known]:
+            if engine in _REGISTRY or engine in _ALIASES:
+                continue
+            text = engines.DESCRIPTIONS.get(engine, f"unified-planning's {engine}")
+            _add(_up_backend(engine, engine, text,
+                             engines.DETERMINISTIC.get(engine), engines.install_hint(engine), "unified-planning"))
+    finally:
+        _discovering = False
 
 
-def _tarski_bfs(task: Task, timeout: float | None, options: dict) -> Plan:
-    from tarski.grounding import NaiveGroundingStrategy
+def _builtin_up(name: str, description: str) -> None:
+    from planshape.planning.engines import DETERMINISTIC, install_hint
 
-    from planshape.atoms import make_atom
-    from planshape.planning.readers import _read_tarski
-    from planshape.planning.search import breadth_first_plan, encode_task
-
-    start = time.perf_counter()
-    problem = _read_tarski(task.domain_path, task.problem_path)
-    bindings = NaiveGroundingStrategy(problem).ground_actions()
-    names = {
-        make_atom(action, (str(c.name) for c in binding)) for action, combos in bindings.items() for binding in combos
-    }
-    # tarski enumerates every type-consistent binding; the task's relaxed-reachable ones are the useful subset.
-    actions = [a for name, a in task.actions.items() if name in names]
-    bt = encode_task(task, actions)
-    remaining = None
-    if timeout is not None:
-        remaining = timeout - (time.perf_counter() - start)
-        if remaining <= 0:
-            raise PlannerTimeoutError(
-                f"tarski-bfs used its {timeout:g} s reading and grounding {task.name}; raise the timeout"
-            )
-    steps = breadth_first_plan(bt, timeout=remaining)
-    status = SATISFICING if task.uses_costs else OPTIMAL
-    return make_plan(task, [bt.actions[k] for k in steps], backend="tarski-bfs", status=status,
-                     wall_time=time.perf_counter() - start)
+    backend = _up_backend(name, name, description, DETERMINISTIC.get(name), install_hint(name), "planshape")
+    _add(backend)
 
 
-register_backend(
+# planshape's historic names, which are UP's names too, listed first; engines.py is imported here only for
+# its tables (it imports nothing heavy).
+_builtin_up("pyperplan", "pyperplan (greedy best-first search) via unified-planning")
+_builtin_up("fast-downward", "Fast Downward, LAMA-first configuration, via unified-planning")
+_builtin_up("fast-downward-opt", "Fast Downward, A* with an admissible heuristic, via unified-planning")
+_builtin_up("symk-opt", "SymK, optimal symbolic search, via unified-planning")
+
+
+# ----------------------------------------------------------------------------- bfs
+
+
+def _bfs(task: Task, timeout: float | None, options: dict) -> Plan:
+    from planshape.planning.bfs import bfs_solve
+
+    return bfs_solve(task, timeout, options)
+
+
+_add(
     Backend(
-        name="tarski-bfs",
-        description="tarski's grounding, then breadth-first search (optimal in plan length)",
+        name="bfs",
+        description="breadth-first search over planshape's grounding (optimal in plan length)",
         optimal=True,
-        requires=("tarski",),
-        install_hint="pip install tarski  (it is a dependency of planshape; reinstall planshape)",
-        solver=_tarski_bfs,
+        requires=(),
+        install_hint="",
+        solver=_bfs,
+        deterministic=True,
+        optimal_for=lambda task: not task.uses_costs,
+        source="planshape",
     )
 )
 
@@ -523,7 +547,7 @@ def _file(task: Task, timeout: float | None, options: dict) -> Plan:
     return read_plan(task, path)
 
 
-register_backend(
+_add(
     Backend(
         name="file",
         description="a plan file you bring (IPC format), validated step by step",
@@ -531,5 +555,7 @@ register_backend(
         requires=(),
         install_hint="",
         solver=_file,
+        deterministic=True,
+        source="planshape",
     )
 )

@@ -8,11 +8,14 @@ set of fluent atoms (atoms that actions change) true after each step.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+import dataclasses
+import time
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 from planshape.atoms import AtomLike, canonical
-from planshape.errors import PlanValidationError, UnknownActionError
+from planshape.errors import PlanValidationError, UnknownActionError, ValidatorDisagreementError
 from planshape.planning.names import closest
 from planshape.planning.task import GroundAction, Task
 
@@ -30,10 +33,15 @@ class Plan:
         backend: the planner that produced it (``"file"`` for a plan file).
         status: ``"optimal"`` when the planner certified this plan optimal (in cost): a unified-planning
             engine that returned ``SOLVED_OPTIMALLY`` or that declares the optimality guarantee
-            for this kind of task (UP's engine metadata), or ``tarski-bfs`` on a unit-cost task;
+            for this kind of task (UP's engine metadata), or ``bfs`` on a unit-cost task;
             else ``"satisficing"``.
         wall_time: seconds the backend took.
         states: the abstract trajectory ω, ``len(actions) + 1`` frozensets of fluent atoms.
+        timings: seconds per phase where the backend reports them, e.g. ``{"encoding": ..., "search": ...}``
+            for ``bfs``, and ``"validation"`` for the validation by :func:`validate_plan`.
+        validated_by: who replayed the plan to the goal: ``"planshape"`` (every plan, when it is made) and
+            ``"up:<validator>"`` when unified-planning's plan validator accepted it too (see
+            :func:`validate_plan`; absent where no UP validator supports the task).
     """
 
     actions: tuple[str, ...]
@@ -42,6 +50,8 @@ class Plan:
     status: str
     wall_time: float
     states: tuple[frozenset[str], ...] = field(repr=False)
+    timings: Mapping[str, float] = field(default_factory=dict, compare=False)
+    validated_by: tuple[str, ...] = field(default=("planshape",), compare=False)
 
     @property
     def length(self) -> int:
@@ -80,6 +90,14 @@ def execute(task: Task, actions: Sequence[GroundAction], *, check_goal: bool = T
                 step=step,
                 atoms=tuple(sorted(missing)),
             )
+        holding = getattr(action, "pre_neg", frozenset()) & state
+        if holding:
+            raise PlanValidationError(
+                f"step {step}: action {action.name} is not applicable; "
+                f"negative precondition(s) holding: {', '.join(sorted(holding))}",
+                step=step,
+                atoms=tuple(sorted(holding)),
+            )
         state = action.apply(state)
         states.append(state)
     if check_goal:
@@ -116,9 +134,19 @@ def resolve_action(task: Task, name: AtomLike, *, step: int | None = None) -> Gr
 
 
 def make_plan(
-    task: Task, actions: Iterable[AtomLike | GroundAction], *, backend: str, status: str, wall_time: float
+    task: Task,
+    actions: Iterable[AtomLike | GroundAction],
+    *,
+    backend: str,
+    status: str,
+    wall_time: float,
+    timings: Mapping[str, float] | None = None,
 ) -> Plan:
-    """Resolve, replay and package a sequence of actions into a :class:`Plan`."""
+    """Resolve, replay and package a sequence of actions into a :class:`Plan`.
+
+    Raises:
+        PlanValidationError: an action is unknown or inapplicable, or the goal is not reached.
+    """
     ground = [a if isinstance(a, GroundAction) else resolve_action(task, a, step=i)
               for i, a in enumerate(actions, start=1)]
     states = execute(task, ground)
@@ -129,7 +157,46 @@ def make_plan(
         status=status,
         wall_time=wall_time,
         states=tuple(task.abstract(s) for s in states),
+        timings=dict(timings or {}),
     )
+
+
+def validate_plan(task: Task, plan: Plan, *, up_problem: Any = None) -> Plan:
+    """Replay a plan with planshape and validate it with unified-planning's plan validator; the plan, marked.
+
+    :func:`solve <planshape.planning.backends.solve>` calls this on every backend's plan, so that no plan
+    reaches the user unchecked, whoever made it. planshape replays it from the initial state to the goal
+    (:func:`execute`); unified-planning's validator (``sequential_plan_validator``, or the factory's choice
+    for the task's kind) checks it on the UP problem (``up_problem``, else ``task.up_problem``), where there is
+    one. The two must agree.
+
+    Returns:
+        the plan with ``validated_by`` naming both checks that accepted it, and ``timings["validation"]``.
+
+    Raises:
+        PlanValidationError: planshape's replay rejects the plan.
+        ValidatorDisagreementError: planshape accepts the plan and UP's validator rejects it.
+    """
+    start = time.perf_counter()
+    ground = [resolve_action(task, a, step=i) for i, a in enumerate(plan.actions, start=1)]
+    states = execute(task, ground)
+    validated = ["planshape"]
+    problem = up_problem if up_problem is not None else task.up_problem
+    if problem is not None:
+        from planshape.planning.engines import up_validate
+
+        answer = up_validate(problem, [(a.schema, a.args) for a in ground])
+        if answer.valid is False:
+            raise ValidatorDisagreementError(
+                f"planshape replays the {len(ground)}-step plan of {plan.backend} to the goal of {task.name}, "
+                f"but unified-planning's {answer.validator} rejects it ({answer.reason}); one of the two is "
+                "wrong, so the plan is not returned: please report it with the PDDL files"
+            )
+        if answer.valid:
+            validated.append(f"up:{answer.validator}")
+    timings = {**plan.timings, "validation": time.perf_counter() - start}
+    return dataclasses.replace(plan, states=tuple(task.abstract(s) for s in states), timings=timings,
+                               validated_by=tuple(validated))
 
 
 def trajectory(task: Task, plan: Plan) -> tuple[frozenset[str], ...]:

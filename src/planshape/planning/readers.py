@@ -1,9 +1,16 @@
 """Reading PDDL with unified-planning (default) or tarski into one :class:`LiftedTask`.
 
-planshape's own checks (:mod:`planshape.planning.names`) run first, so malformed files and
-undefined names are reported with file, line and column whichever reader is chosen; what
-a reader still rejects afterwards is translated into :class:`~planshape.errors.PDDLError`
-naming the reader and its reason.
+The reader decides what is valid PDDL. When it rejects a file, planshape's own checks
+(:mod:`planshape.planning.names`) look for the cause, so that malformed files and undefined
+names are reported with file, line, column and "did you mean" whichever reader was chosen;
+otherwise the reader's reason is given, naming the reader, at the position it gave or the
+best guess :func:`~planshape.planning.names.locate` makes. Every :class:`~planshape.errors.PDDLError`
+raised here names a file and a line.
+
+Beyond STRIPS, unified-planning's own compilers (quantifier, conditional-effect and
+disjunction removers) reduce a task to conjunctions of atoms, negated atoms and
+(in)equalities before planshape grounds it; what planshape does not handle is refused at
+its line (see ``docs/pddl-features.md``).
 """
 
 from __future__ import annotations
@@ -23,7 +30,8 @@ from typing import Any
 
 from planshape.atoms import AtomLike, canonical_set, make_atom, parse_atom
 from planshape.errors import ConfigurationError, PDDLError, UnsupportedPDDLError
-from planshape.planning.names import check_files
+from planshape.planning.names import Feature, check_files, compile_either, declared_name, find_features, locate
+from planshape.planning.sexpr import nesting_error
 from planshape.planning.task import ActionSchema, AtomTemplate, CostSpec, LiftedTask, Task, ground
 
 READERS = ("up", "tarski")
@@ -58,10 +66,12 @@ def load_task(
             same ground task on the STRIPS fragment planshape supports.
 
     Raises:
-        PDDLError: a malformed file or undefined name (with file, line, column), or a file
-            the chosen reader rejects (the message names the reader and says whether the
-            other one may accept it).
-        UnsupportedPDDLError: a feature outside STRIPS with typing, equality, and action costs.
+        PDDLError: a file the chosen reader rejects, with file, line and (where known)
+            column: the cause planshape's checks find (an undefined name, with the closest
+            known one), or the reader's reason (naming the reader and whether the other
+            one accepts the file).
+        UnsupportedPDDLError: a feature planshape does not handle (with the chosen reader),
+            named with its line: see ``docs/pddl-features.md``.
         ConfigurationError: an argument of another kind (a Plan, a number, ...), or a Task
             given together with a problem.
     """
@@ -79,7 +89,7 @@ def load_task(
         problem = ProblemSpec.from_dict(problem)
     staged = _Staging()
     try:
-        domain_path = staged.source(domain, "domain")
+        domain_path = staged.without_either(staged.source(domain, "domain"))
         if isinstance(problem, ProblemSpec):
             problem = problem.to_pddl(_domain_name_at(domain_path, staged))
         problem_path = staged.source(problem, "problem")
@@ -110,9 +120,16 @@ def domain_name(domain: str | Path) -> str:
 
 
 def _domain_name_at(path: str, staged: _Staging) -> str:
-    from planshape.planning.names import check_domain
+    from planshape.planning.sexpr import parse_sexpr
 
-    return check_domain(path).name
+    parse_sexpr(path)  # a malformed domain is reported with its position
+    name = declared_name(path, "domain")
+    if not name:
+        from planshape.planning.names import check_domain
+
+        check_domain(path)  # says what is wrong at which position
+        raise PDDLError("expected (domain NAME) after define", path=path, line=1)
+    return name
 
 
 #: The largest PDDL file read, in MB, unless the environment variable ``PLANSHAPE_MAX_PDDL_MB`` says
@@ -152,18 +169,100 @@ def _load_paths(domain: str, problem: str, reader: str) -> Task:
                 "raise it with the environment variable PLANSHAPE_MAX_PDDL_MB (e.g. PLANSHAPE_MAX_PDDL_MB=500)",
                 path=path,
             )
-    domain_name = check_files(domain, problem).name
+    for path in (domain, problem):
+        deep = nesting_error(path)
+        if deep is not None:
+            raise deep
+    _refuse_features(find_features(domain, problem), reader)
     try:
         if reader == "up":
             up_problem = _read_up(domain, problem)
-            lifted = _lift_up(up_problem, domain, problem, domain_name)
-            return ground(lifted, reader="up", domain_path=domain, problem_path=problem, up_problem=up_problem)
-        lifted = _lift_tarski(_read_tarski(domain, problem), domain, problem)
-        return ground(lifted, reader="tarski", domain_path=domain, problem_path=problem)
-    except UnsupportedPDDLError:
-        raise
+        else:
+            ta_problem = _read_tarski(domain, problem)
     except PDDLError as exc:
-        raise _with_other_reader(exc, reader, domain, problem) from None
+        advice = _advice(domain, problem)
+        if advice is not None:
+            raise advice from None
+        raise _located(_with_other_reader(exc, reader, domain, problem), domain, problem) from None
+    try:
+        if reader == "up":
+            up_problem = _simplify_up(up_problem, domain)
+            lifted = _lift_up(up_problem, domain, problem, declared_name(domain, "domain"))
+            return ground(lifted, reader="up", domain_path=domain, problem_path=problem, up_problem=up_problem)
+        lifted = _lift_tarski(ta_problem, domain, problem)
+        return ground(lifted, reader="tarski", domain_path=domain, problem_path=problem)
+    except PDDLError as exc:
+        raise _located(exc, domain, problem) from None
+    except Exception as exc:  # a construct the translation did not foresee: say so, at a position
+        raise _located(UnsupportedPDDLError(
+            f"planshape cannot translate what {_LABEL[reader]} read: {type(exc).__name__}: {exc}", path=domain),
+            domain, problem) from None
+
+
+def _advice(domain: str, problem: str) -> PDDLError | None:
+    """What planshape's own checks find wrong in files a reader rejected (``None``: nothing)."""
+    try:
+        check_files(domain, problem)
+    except PDDLError as exc:
+        return exc
+    return None
+
+
+def _located(exc: PDDLError, domain: str, problem: str) -> PDDLError:
+    """The error with a file and line: its own, or the best guess from its message."""
+    if exc.path is not None and exc.line is not None:
+        return exc
+    where = locate(exc.reason, domain, problem)
+    if where is None:
+        return type(exc)(exc.reason, path=exc.path or domain, line=1)
+    path, line, column = where
+    if exc.path is not None and exc.path != path:
+        # The guess is in the other file; the error is about this one: point at its start.
+        return type(exc)(exc.reason, path=exc.path, line=1, column=1)
+    return type(exc)(exc.reason, path=path, line=line, column=column)
+
+
+#: What planshape does with each construct outside STRIPS, per reader: ``None`` is supported,
+#: otherwise the reason it is refused. Kept in step with docs/pddl-features.md.
+_ONLY_UP = "unified-planning's reader compiles it away: use reader='up'"
+_REFUSED: dict[str, dict[str, str | None]] = {
+    "negative-precondition": {"up": None, "tarski": None},
+    "disjunction@precondition": {"up": None, "tarski": _ONLY_UP},
+    "existential@precondition": {"up": None, "tarski": _ONLY_UP},
+    "universal@precondition": {"up": None, "tarski": _ONLY_UP},
+    "universal@goal": {"up": None, "tarski": _ONLY_UP},
+    "conditional-effect": {"up": None, "tarski": _ONLY_UP},
+    "universal-effect": {"up": None, "tarski": _ONLY_UP},
+}
+_GOAL_SET = ("planshape's goal is a set of atoms that must hold (the potentials count and match them); "
+             "rewrite the goal as a conjunction of atoms, e.g. with a predicate that an action makes true")
+_ALWAYS_REFUSED = {
+    "negative-goal": f"a negative goal (not (...)) is not supported: {_GOAL_SET}",
+    "disjunction@goal": f"a disjunctive goal (or/imply) is not supported: {_GOAL_SET}",
+    "existential@goal": f"an existential goal (exists ...) is not supported: {_GOAL_SET}",
+    "derived": ("derived predicates (:derived ...) are not supported: neither reader reads them; "
+                "replace the derived predicate by its definition in the preconditions"),
+}
+_FEATURE_NAMES = {
+    "negative-precondition": "a negative precondition (not (...))",
+    "disjunction": "a disjunctive condition (or/imply)",
+    "existential": "an existential condition (exists ...)",
+    "universal": "a universal condition (forall ...)",
+    "conditional-effect": "a conditional effect (when ...)",
+    "universal-effect": "a universal effect (forall ...)",
+}
+
+
+def _refuse_features(features: list[Feature], reader: str) -> None:
+    for f in features:
+        key = f.kind if f.kind in _REFUSED or f.kind in _ALWAYS_REFUSED else f"{f.kind}@{f.section}"
+        if key in _ALWAYS_REFUSED:
+            raise UnsupportedPDDLError(_ALWAYS_REFUSED[key], path=f.path, line=f.line, column=f.column)
+        why = _REFUSED.get(key, {}).get(reader, "planshape does not handle it")
+        if why is not None:
+            what = _FEATURE_NAMES.get(f.kind, f.kind)
+            raise UnsupportedPDDLError(f"{what} in the {f.section} is not supported with {_LABEL[reader]}: {why}",
+                                       path=f.path, line=f.line, column=f.column)
 
 
 # ----------------------------------------------------------------------------- text and problem specs
@@ -227,6 +326,34 @@ class _Staging:
                 path=TEXT_LABELS[role],
             )
         return str(resolve(value))
+
+    def without_either(self, path: str) -> str:
+        """``path``, or a rewritten copy in the temporary folder when the domain uses ``(either ...)`` types.
+
+        The copy keeps the lines of the original (see :func:`~planshape.planning.names.compile_either`),
+        and errors in it name the original file.
+        """
+        try:
+            if Path(path).stat().st_size > max_pddl_bytes():
+                return path  # refused by the size guard
+            text = Path(path).read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            return path  # reported as not found by the reader step
+        try:
+            rewritten = compile_either(text, path)
+        except PDDLError as exc:
+            if "either" in exc.reason:
+                raise
+            return path  # not even an s-expression: the reader and the checks report it
+        if rewritten is None:
+            return path
+        if self.folder is None:
+            self.folder = tempfile.mkdtemp(prefix="planshape-pddl-")
+        out = os.path.join(self.folder, "domain-either.pddl")
+        with open(out, "w", encoding="utf-8") as fh:
+            fh.write(rewritten)
+        self.labels[out] = self.labels.get(path, path)
+        return out
 
     def relabel(self, exc: PDDLError) -> PDDLError:
         """The same error, naming ``<domain text>``/``<problem text>`` instead of the temporary files."""
@@ -357,8 +484,48 @@ _LABEL = {"up": "unified-planning's reader", "tarski": "tarski's reader"}
 
 
 def read_up_problem(domain: str, problem: str) -> Any:
-    """The unified-planning problem of two files (for the UP planner backends)."""
-    return _read_up(str(domain), str(problem))
+    """The unified-planning problem of two files (for the UP planner backends), compiled.
+
+    It is compiled as :func:`load_task` compiles it, so that its actions are those of the task's
+    ground actions.
+    """
+    return _simplify_up(_read_up(str(domain), str(problem)), str(domain))
+
+
+#: The unified-planning compilers planshape applies, in this order, when a task has the feature.
+_UP_COMPILERS = (
+    ("QuantifiersRemover", "QUANTIFIERS_REMOVING", ("EXISTENTIAL_CONDITIONS", "UNIVERSAL_CONDITIONS", "FORALL_EFFECTS"),
+     "quantifiers (forall/exists)"),
+    ("ConditionalEffectsRemover", "CONDITIONAL_EFFECTS_REMOVING", ("CONDITIONAL_EFFECTS",),
+     "conditional effects (when)"),
+    ("DisjunctiveConditionsRemover", "DISJUNCTIVE_CONDITIONS_REMOVING", ("DISJUNCTIVE_CONDITIONS",),
+     "disjunctive conditions (or/imply)"),
+)
+
+
+def _simplify_up(up: Any, domain: str) -> Any:
+    """The problem with quantifiers, conditional effects and disjunctions compiled away by UP.
+
+    What remains are conjunctions of atoms, negated atoms and (in)equalities, which
+    :func:`_lift_up` translates. The compilers split an action into one action per case (a
+    disjunct, a combination of effect conditions), named ``move``, ``move_0``, ...; plans name
+    those actions.
+    """
+    from unified_planning.engines import CompilationKind, compilers
+
+    for cls_name, kind_name, features, what in _UP_COMPILERS:
+        if not any(f in up.kind.features for f in features):
+            continue
+        compiler = getattr(compilers, cls_name)()
+        if not compiler.supports(up.kind):
+            extra = sorted(set(up.kind.features) - set(compiler.supported_kind().features))
+            raise UnsupportedPDDLError(
+                f"unified-planning's {cls_name} cannot compile away the {what} of this task, which also uses "
+                f"{', '.join(extra)}; planshape grounds conjunctions of atoms only", path=domain)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            up = compiler.compile(up, getattr(CompilationKind, kind_name)).problem
+    return up
 
 
 # ----------------------------------------------------------------------------- unified-planning
@@ -413,23 +580,53 @@ def _up_atom(node: Any) -> AtomTemplate:
     return node.fluent().name.lower(), tuple(_up_term(a) for a in node.args)
 
 
-def _up_conditions(node: Any, pre: list, distinct: list, equal: list, where: str) -> None:
+#: A pair of terms that are never equal: a condition that is false whatever the binding
+#: (e.g. ``(= a b)`` of two objects) is kept as this equality, so that no grounding satisfies it.
+NEVER_EQUAL = ("<false>", "<true>")
+
+
+def _up_conditions(node: Any, pre: list, neg: list, distinct: list, equal: list, where: str) -> None:
     if node.is_and():
         for a in node.args:
-            _up_conditions(a, pre, distinct, equal, where)
+            _up_conditions(a, pre, neg, distinct, equal, where)
     elif node.is_fluent_exp():
         pre.append(_up_atom(node))
     elif node.is_equals():
         equal.append(tuple(_up_term(a) for a in node.args))
     elif node.is_not() and node.arg(0).is_equals():
         distinct.append(tuple(_up_term(a) for a in node.arg(0).args))
-    elif node.is_bool_constant() and node.bool_constant_value():
-        pass
+    elif node.is_not() and node.arg(0).is_fluent_exp():
+        neg.append(_up_atom(node.arg(0)))
+    elif node.is_not() and node.arg(0).is_not():
+        _up_conditions(node.arg(0).arg(0), pre, neg, distinct, equal, where)
+    elif node.is_bool_constant():
+        if not node.bool_constant_value():
+            equal.append(NEVER_EQUAL)
     else:
         raise UnsupportedPDDLError(
-            f"{where}: condition {node} is outside the STRIPS fragment planshape grounds "
-            "(positive atoms, equality and inequality only)"
+            f"{where}: condition {node} is outside what planshape grounds "
+            "(conjunctions of atoms, negated atoms, equalities and inequalities)"
         )
+
+
+def _static_goal(atoms: list, neg: list, distinct: list, equal: list, where: str) -> frozenset[str]:
+    """The goal atoms, with the (in)equalities of objects decided.
+
+    A true one is left out; a false one is kept as the atom ``=(a,b)`` (which no state holds),
+    so that the task has no plan.
+    """
+    if neg:
+        pred, args = neg[0]
+        raise UnsupportedPDDLError(f"{where}: the negative goal (not ({pred} {' '.join(args)})) is not supported; "
+                                   f"{_GOAL_SET}")
+    goal = {make_atom(p, args) for p, args in atoms}
+    for pairs, holds_when_same in ((equal, True), (distinct, False)):
+        for x, y in pairs:
+            if x.startswith("?") or y.startswith("?"):
+                raise UnsupportedPDDLError(f"{where}: (= {x} {y}) names a variable outside a quantifier")
+            if (x == y) != holds_when_same:
+                goal.add(make_atom("=", (x, y)) if (x, y) != NEVER_EQUAL else "=(false,true)")
+    return frozenset(goal)
 
 
 def _lift_up(up: Any, domain: str, problem: str, domain_name: str) -> LiftedTask:
@@ -458,10 +655,11 @@ def _lift_up(up: Any, domain: str, problem: str, domain_name: str) -> LiftedTask
         if not hasattr(a, "preconditions"):
             raise UnsupportedPDDLError(f"{where}: only instantaneous actions are supported", path=domain)
         pre: list = []
+        neg: list = []
         distinct: list = []
         equal: list = []
         for c in a.preconditions:
-            _up_conditions(c, pre, distinct, equal, where)
+            _up_conditions(c, pre, neg, distinct, equal, where)
         add, delete = [], []
         for e in a.effects:
             if e.is_conditional() or e.is_forall():
@@ -486,6 +684,7 @@ def _lift_up(up: Any, domain: str, problem: str, domain_name: str) -> LiftedTask
                 cost=cost,
                 distinct=tuple(distinct),
                 equal=tuple(equal),
+                pre_neg=tuple(neg),
             )
         )
     init: set[str] = set()
@@ -501,11 +700,15 @@ def _lift_up(up: Any, domain: str, problem: str, domain_name: str) -> LiftedTask
         elif v.is_int_constant() or v.is_real_constant():
             numeric[(name, args)] = float(v.constant_value())
     goal: list = []
-    distinct: list = []
+    goal_neg: list = []
+    distinct = []
+    equal = []
     for g in up.goals:
-        _up_conditions(g, goal, distinct, [], "goal")
-    if distinct:
-        raise UnsupportedPDDLError("inequalities in the goal are not supported", path=problem)
+        _up_conditions(g, goal, goal_neg, distinct, equal, "goal")
+    try:
+        goal_atoms = _static_goal(goal, goal_neg, distinct, equal, "goal")
+    except UnsupportedPDDLError as exc:
+        raise UnsupportedPDDLError(exc.reason, path=problem) from None
     return LiftedTask(
         domain_name=domain_name,
         problem_name=up.name.lower(),
@@ -514,7 +717,7 @@ def _lift_up(up: Any, domain: str, problem: str, domain_name: str) -> LiftedTask
         predicates=predicates,
         actions=actions,
         init=frozenset(init),
-        goal=frozenset(make_atom(p, args) for p, args in goal),
+        goal=goal_atoms,
         numeric_init=numeric,
         uses_costs=uses_costs,
     )
@@ -563,14 +766,17 @@ def _tarski_term(t: Any) -> str:
     raise UnsupportedPDDLError(f"unsupported term {t}")
 
 
-def _tarski_conditions(f: Any, pre: list, distinct: list, equal: list, where: str) -> None:
-    from tarski.syntax import Atom, CompoundFormula, Connective, Tautology
+def _tarski_conditions(f: Any, pre: list, neg: list, distinct: list, equal: list, where: str) -> None:
+    from tarski.syntax import Atom, CompoundFormula, Connective, Contradiction, Tautology
 
     if isinstance(f, Tautology):
         return
+    if isinstance(f, Contradiction):
+        equal.append(NEVER_EQUAL)
+        return
     if isinstance(f, CompoundFormula) and f.connective == Connective.And:
         for sub in f.subformulas:
-            _tarski_conditions(sub, pre, distinct, equal, where)
+            _tarski_conditions(sub, pre, neg, distinct, equal, where)
         return
     if isinstance(f, Atom):
         name = f.predicate.name
@@ -584,12 +790,20 @@ def _tarski_conditions(f: Any, pre: list, distinct: list, equal: list, where: st
         return
     if isinstance(f, CompoundFormula) and f.connective == Connective.Not:
         sub = f.subformulas[0]
-        if isinstance(sub, Atom) and getattr(sub.predicate.name, "value", sub.predicate.name) == "=":
-            distinct.append(tuple(_tarski_term(t) for t in sub.subterms))
+        if isinstance(sub, Atom):
+            sym = getattr(sub.predicate.name, "value", sub.predicate.name)
+            terms = tuple(_tarski_term(t) for t in sub.subterms)
+            if sym == "=":
+                distinct.append(terms)
+            elif sym == "!=":
+                equal.append(terms)
+            else:
+                neg.append((str(sym).lower(), terms))
             return
     raise UnsupportedPDDLError(
-        f"{where}: condition {f} is outside the STRIPS fragment planshape grounds "
-        "(positive atoms, equality and inequality only)"
+        f"{where}: condition {f} is outside what planshape grounds with tarski's reader "
+        "(conjunctions of atoms, negated atoms, equalities and inequalities); unified-planning's reader "
+        "compiles quantifiers and disjunctions away: use reader='up'"
     )
 
 
@@ -620,9 +834,10 @@ def _lift_tarski(p: Any, domain: str, problem: str) -> LiftedTask:
     for a in p.actions.values():
         where = f"action {a.name}"
         pre: list = []
+        neg: list = []
         distinct: list = []
         equal: list = []
-        _tarski_conditions(a.precondition, pre, distinct, equal, where)
+        _tarski_conditions(a.precondition, pre, neg, distinct, equal, where)
         add, delete = [], []
         cost = CostSpec()
         for e in a.effects:
@@ -645,6 +860,7 @@ def _lift_tarski(p: Any, domain: str, problem: str) -> LiftedTask:
                 cost=cost,
                 distinct=tuple(distinct),
                 equal=tuple(equal),
+                pre_neg=tuple(neg),
             )
         )
     init = set()
@@ -652,7 +868,14 @@ def _lift_tarski(p: Any, domain: str, problem: str) -> LiftedTask:
         if isinstance(atom, Atom):
             init.add(make_atom(str(atom.predicate.name), (_tarski_term(t) for t in atom.subterms)))
     goal: list = []
-    _tarski_conditions(p.goal, goal, [], [], "goal")
+    goal_neg: list = []
+    distinct = []
+    equal = []
+    _tarski_conditions(p.goal, goal, goal_neg, distinct, equal, "goal")
+    try:
+        goal_atoms = _static_goal(goal, goal_neg, distinct, equal, "goal")
+    except UnsupportedPDDLError as exc:
+        raise UnsupportedPDDLError(exc.reason, path=problem) from None
     return LiftedTask(
         domain_name=str(p.domain_name).lower(),
         problem_name=str(p.name).lower(),
@@ -661,5 +884,5 @@ def _lift_tarski(p: Any, domain: str, problem: str) -> LiftedTask:
         predicates=predicates,
         actions=actions,
         init=frozenset(init),
-        goal=frozenset(make_atom(pr, args) for pr, args in goal),
+        goal=goal_atoms,
     )

@@ -1,6 +1,6 @@
 """Breadth-first search over a ground task, on bitsets (optimal in plan length).
 
-Used by the ``tarski-bfs`` backend and by the abstract-MDP enumeration: states are Python
+Used by the ``bfs`` backend (:mod:`planshape.planning.bfs`) and by the abstract-MDP enumeration: states are Python
 ints whose bits are the task's fluent atoms, so successor generation is a few integer
 operations per action.
 """
@@ -29,6 +29,8 @@ class BitTask:
     init: int
     goal: int
     goal_possible: bool
+    #: Negative preconditions (atoms that must not hold), one bitset per action; empty: none anywhere.
+    pre_neg: tuple[int, ...] = ()
 
     def encode(self, atoms: Iterable[str]) -> int:
         """The bitset of a set of fluent atoms (other atoms are ignored)."""
@@ -52,7 +54,13 @@ class BitTask:
 
     def successors(self, state: int) -> Iterable[tuple[int, int]]:
         """``(action index, successor)`` pairs of the applicable actions."""
-        pre, add, delete = self.pre, self.add, self.delete
+        pre, add, delete, neg = self.pre, self.add, self.delete, self.pre_neg
+        if neg:
+            for k in range(len(pre)):
+                p = pre[k]
+                if state & p == p and not state & neg[k]:
+                    yield k, (state & ~delete[k]) | add[k]
+            return
         for k in range(len(pre)):
             p = pre[k]
             if state & p == p:
@@ -63,12 +71,28 @@ class BitTask:
         return self.goal_possible and state & self.goal == self.goal
 
 
-def encode_task(task: Task, actions: Iterable[GroundAction] | None = None) -> BitTask:
-    """Encode ``task`` (or a subset of its actions) on bitsets over its fluent atoms."""
+def _out_of_time(what: str, timeout: float | None, detail: str) -> PlannerTimeoutError:
+    return PlannerTimeoutError(
+        f"breadth-first search ran out of time {what} after {timeout:g} s ({detail}); "
+        "raise the timeout or use fast-downward"
+    )
+
+
+def encode_task(
+    task: Task, actions: Iterable[GroundAction] | None = None, *, timeout: float | None = None
+) -> BitTask:
+    """Encode ``task`` (or a subset of its actions) on bitsets over its fluent atoms.
+
+    Raises:
+        PlannerTimeoutError: ``timeout`` seconds passed first (tasks with millions of ground actions).
+    """
+    deadline = None if timeout is None else time.perf_counter() + timeout
     atoms = tuple(sorted(task.fluents))
     index = {a: i for i, a in enumerate(atoms)}
     chosen = []
-    for a in actions if actions is not None else task.actions.values():
+    for n, a in enumerate(actions if actions is not None else task.actions.values()):
+        if deadline is not None and n % 4096 == 0 and time.perf_counter() > deadline:
+            raise _out_of_time("encoding the task", timeout, f"{n} of {len(task.actions)} ground actions encoded")
         # Static preconditions hold or fail once and for all.
         if (a.pre - task.fluents) <= task.static:
             chosen.append(a)
@@ -76,6 +100,9 @@ def encode_task(task: Task, actions: Iterable[GroundAction] | None = None) -> Bi
     def bits(s: Iterable[str]) -> int:
         return sum(1 << index[x] for x in s if x in index)
 
+    # A negative precondition on an atom no action changes was settled at grounding (the action dropped or
+    # the atom left out), so every one left is a fluent atom and has a bit.
+    neg = tuple(bits(getattr(a, "pre_neg", ())) for a in chosen)
     return BitTask(
         atoms=atoms,
         index=index,
@@ -86,6 +113,7 @@ def encode_task(task: Task, actions: Iterable[GroundAction] | None = None) -> Bi
         init=bits(task.init),
         goal=bits(task.goal),
         goal_possible=(task.goal - task.fluents) <= task.static,
+        pre_neg=neg if any(neg) else (),
     )
 
 
@@ -101,15 +129,15 @@ def breadth_first_plan(bt: BitTask, *, timeout: float | None = None, max_states:
     parent: dict[int, tuple[int, int] | None] = {bt.init: None}
     queue = deque([bt.init])
     expanded = 0
+    # An expansion tests every action: look at the clock about every 100,000 action tests, so that a
+    # task with many ground actions does not overrun its time-out by thousands of expansions.
+    check_every = max(1, 100_000 // max(1, len(bt.pre)))
     goal_state = bt.init if bt.is_goal(bt.init) else None
     while queue and goal_state is None:
         state = queue.popleft()
         expanded += 1
-        if deadline is not None and expanded % 512 == 1 and time.perf_counter() > deadline:
-            raise PlannerTimeoutError(
-                f"breadth-first search ran out of time after {timeout:g} s ({len(parent)} states seen); "
-                "raise the timeout or use fast-downward"
-            )
+        if deadline is not None and expanded % check_every == 1 % check_every and time.perf_counter() > deadline:
+            raise _out_of_time("searching", timeout, f"{len(parent)} states seen")
         if max_states is not None and len(parent) > max_states:
             raise StateLimitError(
                 f"breadth-first search passed its limit of {max_states} states before reaching the goal; "

@@ -35,12 +35,48 @@ class SList:
     items: list[SList | Token] = field(default_factory=list)
     line: int = 0
     column: int = 0
+    #: Offsets of the opening parenthesis and just past the closing one in the text.
+    start: int = 0
+    end: int = 0
 
     def head(self) -> str | None:
         """The lower-cased first token, if the list starts with one."""
         if self.items and isinstance(self.items[0], Token):
             return self.items[0].text.lower()
         return None
+
+
+def nesting_error(path: str | Path) -> PDDLError | None:
+    """The error for parentheses nested deeper than :data:`MAX_DEPTH` in a file, if they are.
+
+    Checked before any reader runs, whatever else the file holds: the readers walk formulas
+    recursively and would exhaust Python's stack on such a file.
+    """
+    try:
+        text = Path(path).read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return None
+    depth, line, col, i, n = 0, 1, 1, 0, len(text)
+    while i < n:
+        ch = text[i]
+        if ch == ";":
+            while i < n and text[i] != "\n":
+                i += 1
+            continue
+        if ch == "\n":
+            line, col = line + 1, 0
+        elif ch == "(":
+            depth += 1
+            if depth > MAX_DEPTH:
+                return PDDLError(
+                    f"expressions nest deeper than {MAX_DEPTH} levels here; planshape reads PDDL formulas "
+                    "up to that depth: flatten the formula (e.g. one (and ...) of all its conjuncts)",
+                    path=str(path), line=line, column=col,
+                )
+        elif ch == ")":
+            depth = max(depth - 1, 0)
+        i, col = i + 1, col + 1
+    return None
 
 
 def parse_sexpr(path: str | Path) -> SList:
@@ -57,6 +93,15 @@ def parse_sexpr(path: str | Path) -> SList:
         raise PDDLError("file not found", path=path) from None
     except OSError as exc:
         raise PDDLError(f"cannot read file: {exc.strerror}", path=path) from None
+    return parse_text(text, path)
+
+
+def parse_text(text: str, path: str) -> SList:
+    """Read PDDL text into its top-level s-expression; errors name ``path``.
+
+    Raises:
+        PDDLError: as :func:`parse_sexpr`.
+    """
     stack: list[SList] = []
     top: list[SList] = []
     i, line, col, n = 0, 1, 1, len(text)
@@ -73,7 +118,7 @@ def parse_sexpr(path: str | Path) -> SList:
                 i += 1
             continue
         if ch == "(":
-            node = SList(line=line, column=col)
+            node = SList(line=line, column=col, start=i)
             if stack:
                 stack[-1].items.append(node)
             stack.append(node)
@@ -86,6 +131,8 @@ def parse_sexpr(path: str | Path) -> SList:
             i, col = i + 1, col + 1
             continue
         if ch == ")":
+            if stack:
+                stack[-1].end = i + 1
             if not stack:
                 raise PDDLError("unexpected ')': no expression is open here", path=path, line=line, column=col)
             node = stack.pop()

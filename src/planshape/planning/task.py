@@ -9,6 +9,7 @@ agree on the lifted task agree on the ground fluents too.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -32,8 +33,9 @@ class CostSpec:
 
 @dataclass(frozen=True)
 class ActionSchema:
-    """A lifted STRIPS action: typed parameters, positive preconditions, add and delete effects.
+    """A lifted STRIPS action: typed parameters, preconditions, add and delete effects.
 
+    ``pre`` are the atoms that must hold, ``pre_neg`` those that must not (``(not (p ?x))``);
     ``distinct`` lists pairs of terms that must differ (``(not (= ?x ?y))``), ``equal`` pairs
     that must be equal (``(= ?x ?y)``).
     """
@@ -46,6 +48,7 @@ class ActionSchema:
     cost: CostSpec = CostSpec()
     distinct: tuple[tuple[str, str], ...] = ()
     equal: tuple[tuple[str, str], ...] = ()
+    pre_neg: tuple[AtomTemplate, ...] = ()
 
 
 @dataclass
@@ -82,7 +85,11 @@ class LiftedTask:
 
 @dataclass(frozen=True)
 class GroundAction:
-    """A ground action; ``name`` is its canonical spelling, e.g. ``move(halla,hallb)``."""
+    """A ground action; ``name`` is its canonical spelling, e.g. ``move(halla,hallb)``.
+
+    It is applicable in a state holding every atom of ``pre`` and none of ``pre_neg`` (the
+    negative preconditions, empty in STRIPS tasks).
+    """
 
     name: str
     schema: str
@@ -91,10 +98,11 @@ class GroundAction:
     add: frozenset[str]
     delete: frozenset[str]
     cost: float = 1.0
+    pre_neg: frozenset[str] = frozenset()
 
     def applicable(self, state: frozenset[str]) -> bool:
-        """Whether every precondition holds in ``state``."""
-        return self.pre <= state
+        """Whether every precondition holds in ``state`` (and no negative one)."""
+        return self.pre <= state and not (self.pre_neg & state)
 
     def apply(self, state: frozenset[str]) -> frozenset[str]:
         """The successor state (delete before add, as in STRIPS)."""
@@ -173,7 +181,7 @@ class Task:
 
     def applicable(self, state: frozenset[str]) -> list[GroundAction]:
         """The ground actions applicable in a full state, in name order."""
-        return [a for a in self.actions.values() if a.pre <= state]
+        return [a for a in self.actions.values() if a.applicable(state)]
 
     def __repr__(self) -> str:
         return (
@@ -192,6 +200,8 @@ def ground(lifted: LiftedTask, *, reader: str, domain_path: str, problem_path: s
 
     Static predicates (no action changes them) prune bindings early by joining the
     preconditions with the initial facts, which keeps grounding small on typical tasks.
+    Negative preconditions are ignored by the relaxation (it over-approximates what is
+    reachable), except static ones, which hold or fail once and for all.
     """
     changed = {t[0] for a in lifted.actions for t in (*a.add, *a.delete)}
     static_facts: dict[str, set[tuple[str, ...]]] = {}
@@ -222,6 +232,7 @@ def ground(lifted: LiftedTask, *, reader: str, domain_path: str, problem_path: s
             else:
                 rest.append(a)
         pending = rest
+    kept = _settle_negative_preconditions(kept, lifted.init)
     actions = {a.name: a for a in sorted(kept, key=lambda a: a.name)}
     fluents = frozenset(itertools.chain.from_iterable((a.add | a.delete) for a in actions.values()))
     # Fluents that can never become true and are not true initially carry no information.
@@ -239,6 +250,28 @@ def ground(lifted: LiftedTask, *, reader: str, domain_path: str, problem_path: s
         static=static,
         up_problem=up_problem,
     )
+
+
+def _settle_negative_preconditions(actions: list[GroundAction], init: frozenset[str]) -> list[GroundAction]:
+    """Settle the negative preconditions on atoms that no action changes.
+
+    An action whose negative precondition is such an atom, true initially (it holds forever), is
+    dropped; such atoms false initially are left out of ``pre_neg``.
+
+    Afterwards every negative precondition is a fluent atom, so that a search encoding only the
+    fluents (as :mod:`planshape.planning.search` does) checks all of them. Dropping an action can
+    make more atoms static, hence the loop.
+    """
+    if not any(a.pre_neg for a in actions):
+        return actions
+    while True:
+        changed = set(itertools.chain.from_iterable((a.add | a.delete) for a in actions))
+        forever = init - changed
+        kept = [a for a in actions if not (a.pre_neg & forever)]
+        if len(kept) == len(actions):
+            break
+        actions = kept
+    return [a if a.pre_neg <= changed else dataclasses.replace(a, pre_neg=a.pre_neg & changed) for a in actions]
 
 
 def _ground_schema(
@@ -279,12 +312,18 @@ def _ground_schema(
             if ok:
                 yield from extend(new, k + 1)
 
+    init = lifted.init
     for binding in extend({}, 0):
         if any(binding.get(x, x) == binding.get(y, y) for x, y in schema.distinct):
             continue
         if any(binding.get(x, x) != binding.get(y, y) for x, y in schema.equal):
             continue
         args = tuple(binding[p] for p in params)
+        pre_neg = frozenset(_instantiate(t, binding) for t in schema.pre_neg)
+        # A static atom that holds initially holds forever: the action is never applicable.
+        if any(predicate_of(a) not in changed and a in init for a in pre_neg):
+            continue
+        pre_neg = frozenset(a for a in pre_neg if predicate_of(a) in changed)
         pre = frozenset(_instantiate(t, binding) for t in schema.pre)
         add = frozenset(_instantiate(t, binding) for t in schema.add)
         delete = frozenset(_instantiate(t, binding) for t in schema.delete) - add
@@ -298,4 +337,4 @@ def _ground_schema(
             cost = float(lifted.numeric_init[key])
         else:
             cost = float(schema.cost.constant)
-        yield GroundAction(make_atom(schema.name, args), schema.name, args, pre, add, delete, cost)
+        yield GroundAction(make_atom(schema.name, args), schema.name, args, pre, add, delete, cost, pre_neg)

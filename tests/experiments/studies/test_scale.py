@@ -13,11 +13,11 @@ def test_sizes():
 
 
 def test_run_scale_and_state_limit():
-    rows = run_scale([(5, 2), (6, 6)], ["tarski-bfs"], timeout=30, state_limit=100)
+    rows = run_scale([(5, 2), (6, 6)], ["bfs"], timeout=30, state_limit=100)
     by = {(r.areas, r.method): r for r in rows}
-    assert by[(5, "tarski-bfs")].status == "optimal"
+    assert by[(5, "bfs")].status == "optimal"
     small = by[(5, MDP)]
-    assert small.status == "ok" and small.states <= 5 * 4 and small.length == by[(5, "tarski-bfs")].length
+    assert small.status == "ok" and small.states <= 5 * 4 and small.length == by[(5, "bfs")].length
     assert by[(6, MDP)].status == "state limit"  # 6 * 2**6 = 384 > 100
     table = markdown_table(rows)
     assert "state limit" in table and "| 5 | 2 |" in table
@@ -25,11 +25,11 @@ def test_run_scale_and_state_limit():
 
 def test_scale_command_writes_csv_md_png(tmp_path, capsys):
     out = tmp_path / "scale"
-    code = main(["scale", "--areas", "4", "6", "--flags", "2", "5", "--planners", "tarski-bfs",
+    code = main(["scale", "--areas", "4", "6", "--flags", "2", "5", "--planners", "bfs",
                  "--state-limit", "50", "--out", str(out)])
     assert code == 0
     rows = list(csv.DictReader((out / "scale.csv").open()))
-    assert len(rows) == 4 and {r["method"] for r in rows} == {"tarski-bfs", MDP}
+    assert len(rows) == 4 and {r["method"] for r in rows} == {"bfs", MDP}
     assert (out / "scale.png").stat().st_size > 1000
     assert "state limit" in (out / "scale.md").read_text()
     assert "areas" in capsys.readouterr().out

@@ -177,7 +177,7 @@ def _shaped(env_id: str, gamma: float) -> Any:
             dom.write_text(domain)
             prob.write_text(problem)
         task = load_task(dom, prob)
-        plan = solve(task, "tarski-bfs")  # tarski's search reads the files again
+        plan = solve(task, "bfs")  # inside the with: the task was read from the temporary files
     pot = build_potential("plan", task, plan, predicates=predicates)
     abstraction = Abstraction(fn, predicates=predicates, name=fn.__name__)
     kwargs = {"is_slippery": False} if env_id == "FrozenLake-v1" else {}

@@ -27,7 +27,7 @@ from planshape.resources import pddl_path
 log = logging.getLogger(__name__)
 
 DEFAULT_AREAS = (7, 10, 15, 20, 30, 40)
-DEFAULT_PLANNERS = ("fast-downward", "fast-downward-opt", "symk-opt", "tarski-bfs", "pyperplan")
+DEFAULT_PLANNERS = ("fast-downward", "fast-downward-opt", "symk-opt", "bfs", "pyperplan")
 DEFAULT_STATE_LIMIT = 2_000_000
 MDP = "abstract MDP"
 

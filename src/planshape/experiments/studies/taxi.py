@@ -98,7 +98,7 @@ def prepare_taxi(
     *,
     gamma: float,
     scale: float | str = "auto",
-    planner: str = "tarski-bfs",
+    planner: str = "bfs",
     reader: str = "tarski",
     precompute: bool = True,
 ) -> PreparedShaping | None:
@@ -106,7 +106,7 @@ def prepare_taxi(
 
     ``"fixed"`` plans the example problem file; ``"episode"`` plans every start case of
     Taxi-v4 ahead when ``precompute`` (300 problems, about 80 ms each with the default tarski
-    reader and ``tarski-bfs``, both optimal here). With ``scale="auto"`` each plan's ω is
+    reader and ``bfs``, both optimal here). With ``scale="auto"`` each plan's ω is
     20 / plan length: following a plan is worth the delivery reward.
     """
     if condition not in CONDITIONS:
@@ -130,7 +130,7 @@ def run_taxi(
     alpha: float = DEFAULT_ALPHA,
     epsilon: float | EpsilonSchedule | None = DEFAULT_EPSILON,
     scale: float | str = "auto",
-    planner: str = "tarski-bfs",
+    planner: str = "bfs",
     reader: str = "tarski",
     precompute: bool = True,
 ) -> TaxiResult:

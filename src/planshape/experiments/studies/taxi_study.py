@@ -38,7 +38,7 @@ ALPHA = 0.1
 #: ω = auto with this maximum return: Taxi pays 20 for a delivery.
 MAX_RETURN = 20.0
 #: tarski's reader and breadth-first search: optimal here, and the fastest for Taxi's 300 problems.
-PLANNER = "tarski-bfs"
+PLANNER = "bfs"
 READER = "tarski"
 #: A run "solves" Taxi when its smoothed env return reaches this (the optimum is about 8).
 THRESHOLD = 0.0

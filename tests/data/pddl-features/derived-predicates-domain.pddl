@@ -1,0 +1,19 @@
+; A derived predicate: adjacent rooms. A robot that moves between rooms and carries balls: the STRIPS core the feature files vary.
+(define (domain balls)
+  (:requirements :strips :typing :derived-predicates :disjunctive-preconditions)
+  (:types room ball)
+  (:predicates (at ?r - room) (door ?a ?b - room) (in ?b - ball ?r - room)
+               (holding ?b - ball) (free) (adjacent ?a ?b - room))
+  (:derived (adjacent ?a ?b - room) (or (door ?a ?b) (door ?b ?a)))
+  (:action move
+    :parameters (?from ?to - room)
+    :precondition (and (at ?from) (adjacent ?from ?to))
+    :effect (and (not (at ?from)) (at ?to)))
+  (:action pick
+    :parameters (?b - ball ?r - room)
+    :precondition (and (at ?r) (in ?b ?r) (free))
+    :effect (and (holding ?b) (not (in ?b ?r)) (not (free))))
+  (:action drop
+    :parameters (?b - ball ?r - room)
+    :precondition (and (at ?r) (holding ?b))
+    :effect (and (in ?b ?r) (free) (not (holding ?b)))))

@@ -1,0 +1,6 @@
+(define (problem two-balls)
+  (:domain balls)
+  (:objects ra rb rc - room b1 b2 - ball)
+  (:init (at ra) (free) (door ra rb) (door rb ra) (door rb rc) (door rc rb)
+         (in b1 ra) (in b2 rb))
+  (:goal (and (in b1 rc) (= rb rb))))

@@ -1,0 +1,18 @@
+; A universal precondition: pick with empty hands. A robot that moves between rooms and carries balls: the STRIPS core the feature files vary.
+(define (domain balls)
+  (:requirements :strips :typing :negative-preconditions :universal-preconditions)
+  (:types room ball)
+  (:predicates (at ?r - room) (door ?a ?b - room) (in ?b - ball ?r - room)
+               (holding ?b - ball))
+  (:action move
+    :parameters (?from ?to - room)
+    :precondition (and (at ?from) (door ?from ?to))
+    :effect (and (not (at ?from)) (at ?to)))
+  (:action pick
+    :parameters (?b - ball ?r - room)
+    :precondition (and (at ?r) (in ?b ?r) (forall (?x - ball) (not (holding ?x))))
+    :effect (and (holding ?b) (not (in ?b ?r))))
+  (:action drop
+    :parameters (?b - ball ?r - room)
+    :precondition (and (at ?r) (holding ?b))
+    :effect (and (in ?b ?r) (not (holding ?b)))))
