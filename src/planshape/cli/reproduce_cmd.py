@@ -9,7 +9,9 @@ from pathlib import Path
 
 from planshape.cli.types import non_negative_int, output_folder, positive_int
 
-#: ``--quick``: runs and episodes per experiment (about a minute on 2 cores).
+#: ``--quick``: runs and episodes per experiment, over the configs of
+#: :data:`planshape.experiments.reproduction.configs.QUICK` when ``--only`` is not given (every
+#: config but the level sweep's intermediate constants; about 35 s of compute, under 30 s on 2 cores).
 QUICK_RUNS = 3
 QUICK_EPISODES = 3000
 
@@ -26,9 +28,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--quick",
         action="store_true",
-        help=f"{QUICK_RUNS} runs x {QUICK_EPISODES} episodes (default out: results/quick)",
+        help=f"{QUICK_RUNS} runs x {QUICK_EPISODES} episodes of a short form of every family: the level sweep at "
+        "c = 0, 84, 600 only (default out: results/quick)",
     )
-    p.add_argument("--only", nargs="+", metavar="NAME", help="experiments or aliases (fig3, fig7, fig8, ...)")
+    p.add_argument("--only", nargs="+", metavar="NAME",
+                   help="experiments or aliases (fig3, fig7, fig8, paper, variants, level, sensitivity, maps, ...)")
     p.add_argument("--runs", type=positive_int, help="runs per experiment (default 10)")
     p.add_argument("--episodes", type=positive_int, help="episodes per run (default 100000)")
     p.add_argument("--jobs", type=positive_int, default=None, help="worker processes (default: CPU count)")
@@ -42,7 +46,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``planshape reproduce``."""
-    from planshape.experiments.reproduction.configs import select_configs
+    from planshape.experiments.reproduction.configs import QUICK, select_configs
     from planshape.experiments.reproduction.plots import make_plots
     from planshape.experiments.reproduction.report import write_report
     from planshape.experiments.reproduction.runner import (
@@ -54,12 +58,14 @@ def run(args: argparse.Namespace) -> int:
     )
 
     runs, episodes = args.runs, args.episodes
+    only = args.only
     if args.quick:
         runs = runs or QUICK_RUNS
         episodes = episodes or QUICK_EPISODES
+        only = only or list(QUICK)
     out = Path(args.out or ("results/quick" if args.quick else "results/reproduce"))
     extra = {} if args.planning_steps is None else {"planning_steps": args.planning_steps}
-    configs = select_configs(args.only, runs=runs, episodes=episodes, **extra)
+    configs = select_configs(only, runs=runs, episodes=episodes, **extra)
     seed = DEFAULT_SEED if args.seed is None else args.seed
     t0 = time.perf_counter()
     # One lock over the runs, the plots and the report: a second reproduce into --out fails at once.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import zlib
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -86,9 +87,11 @@ def test_seeds_are_stable():
     ]
 
 
-def st(ret, flags, steps=80.0, n=10, auc=None) -> Stat:
+def st(ret, flags, steps=80.0, n=10, auc=None, early=None) -> Stat:
+    auc = float(ret if auc is None else auc)
     return Stat(
-        np.full(n, ret, float), np.full(n, flags, float), np.full(n, steps, float), float(ret if auc is None else auc)
+        np.full(n, ret, float), np.full(n, flags, float), np.full(n, steps, float), auc,
+        early=auc if early is None else float(early),
     )
 
 
@@ -111,7 +114,7 @@ def paper_like() -> dict:
             np.array([600.0] * 3 + [100.0] * 7), np.array([6.0] * 3 + [1.0] * 7), np.full(10, 90.0), 250.0
         ),
         ("fig7", "none"): Stat(
-            np.array([600.0] * 8 + [300, 200]), np.array([6.0] * 8 + [3, 3]), np.full(10, 85.0), 400.0
+            np.array([600.0] * 8 + [300, 200]), np.array([6.0] * 8 + [5, 4]), np.full(10, 85.0), 400.0, early=400.0
         ),
         ("fig7", "plan"): st(600, 6, auc=580),
         ("fig7", "mdp"): st(590, 5.9, auc=570),
@@ -137,9 +140,9 @@ def paper_like() -> dict:
 
 def test_verdicts_paper_like():
     vs = verdicts(paper_like())
-    assert len(vs) == 16  # the paper's 12 claims and four rows beyond it
+    assert len(vs) == 22  # the paper's 12 claims and ten rows beyond it
     got = {v.number: v.verdict for v in vs}
-    expected = {**{i: AGREES for i in range(1, 13)}, **{i: "not run" for i in range(13, 17)}}
+    expected = {**{i: AGREES for i in range(1, 13)}, **{i: "not run" for i in range(13, 23)}}
     assert got == expected, {v.number: (v.verdict, v.explanation) for v in vs}
 
 
@@ -156,13 +159,13 @@ def test_cost_aware_row():
     assert verdicts(d)[12].verdict == "partly"
 
 
-def test_raw_terminal_row_reuses_claims_1_to_3():
+def test_zero_terminal_row_reuses_claims_1_to_3_and_borrows_none():
     d = paper_like()
-    for s in ("none", "plan", "mdp", "flags", "composed"):
-        d[("fig3-raw-terminal", s)] = d[("fig3", s)]
+    for s in ("plan", "mdp", "flags", "composed"):  # the variant runs no none: fig3's is borrowed
+        d[("fig3-zero-terminal", s)] = d[("fig3", s)]
     v = verdicts(d)[13]
     assert v.number == 14 and v.verdict == AGREES, v
-    d[("fig3-raw-terminal", "mdp")] = st(700, 6)  # mdp best: claims 2 and 3 fail
+    d[("fig3-zero-terminal", "mdp")] = st(700, 6)  # mdp best: claims 2 and 3 fail
     assert verdicts(d)[13].verdict == "partly"
 
 
@@ -171,7 +174,7 @@ def test_verdicts_disagree_and_partly():
     d[("fig3", "none")] = st(300, 3)  # no run at ~1 flag
     d[("fig3", "mdp")].returns[:] = 700.0  # mdp beats plan and flags
     d[("fig7", "none")] = st(300, 3)  # far from 5.4 (gap 2.4)
-    d[("fig7", "none")].flags[:] = 4.8  # gap 0.6 -> partly
+    d[("fig7", "none")].flags[:] = 4.8  # gap 0.6, 5.4 outside the (zero-width) interval -> partly
     d[("missing-goal-dyna", "plan")] = st(500, 5)  # nobody beats the plan
     d[("wrong-sequence-sarsa", "plan")] = st(600, 6, steps=74)  # another config beats the plan too
     got = {v.number: v for v in verdicts(d)}
@@ -193,3 +196,95 @@ def test_mdp_return_row_swaps_the_mdp_shaping():
     d[("fig3-mdp-return", "mdp-return")] = d[("fig3", "mdp")]
     v = verdicts(d)[15]
     assert v.number == 16 and v.verdict == AGREES, v
+
+
+# --- issue 10: levels, the step cap, fingerprints, notices ----------------------------------
+
+
+def test_level_is_computed_from_mdp_vi():
+    from planshape.experiments.reproduction.runner import resolve_level, shaping_for, start_abstract_id
+
+    cfgs = default_configs()
+    level = resolve_level(cfgs["level-control"], "mdp-level")
+    assert level == pytest.approx(100 * 0.99**16)  # R * gamma_vi ** d(z0), d(z0) = 16 plan steps
+    assert resolve_level(cfgs["fig3-q-init-minus-level"], "-mdp-level") == -level
+    z0 = start_abstract_id("correct")
+    control, _ = shaping_for(cfgs["level-control"], "plan")
+    assert control.static_phi[z0] == pytest.approx(level)  # plan + level: the offset is the whole static part
+    relative, info = shaping_for(cfgs["level-relative"], "mdp-relative")
+    assert relative.static_phi[z0] == pytest.approx(0.0) and "relative" in info["repr"]
+    literal, _ = shaping_for(cfgs["fig3"], "mdp")
+    np.testing.assert_allclose(literal.static_phi - relative.static_phi, level)
+
+
+def test_fingerprint_covers_offset_q_init_and_tie_break():
+    from planshape.experiments.reproduction.runner import expand
+
+    base = replace(default_configs()["fig3"], runs=1, shapings=("plan",))
+    variants = [base, replace(base, offset=16.0), replace(base, q_init=1.0), replace(base, tie_break="first"),
+                replace(base, q_init="mdp-level")]
+    fps = [expand([c])[0].fingerprint for c in variants]
+    assert len(set(fps)) == len(fps)
+    job = expand([variants[-1]])[0]
+    assert job.learner.q_init == pytest.approx(100 * 0.99**16) and job.meta["q_init"] == job.learner.q_init
+
+
+def test_capped_episodes_are_saved_and_counted(tmp_path):
+    import csv
+
+    from planshape.experiments.reproduction.runner import run_configs
+
+    # A 30-step cap that the untrained learner hits: the summary counts the truncated episodes.
+    cfg = replace(default_configs()["fig3"], runs=1, episodes=40, shapings=("none",), max_episode_steps=30,
+                  record_episodes=0)
+    run_configs([cfg], tmp_path, jobs=1, progress=False)
+    with np.load(tmp_path / "runs" / "fig3" / "none" / "run0.npz") as a:
+        truncated, steps = a["truncated"], a["steps"]
+    assert truncated.dtype == np.bool_ and truncated.sum() > 0
+    assert np.all(steps[truncated] == 30)
+    (row,) = list(csv.DictReader(open(tmp_path / "summary.csv")))
+    assert int(row["capped"]) == int(truncated.sum())
+    rep.write_report(tmp_path, [cfg])
+    assert "| none | 1 |" in (tmp_path / "report.md").read_text()
+    assert f"{int(truncated.sum())} episodes capped" in (tmp_path / "report.md").read_text()
+
+
+def test_report_says_when_fewer_runs_are_loaded(tiny, tmp_path):
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(tiny, out)
+    cfg = select_configs(["fig3"], runs=3, episodes=200)  # configured 3, 2 on disk
+    rep.write_report(out, cfg)
+    head = (out / "report.md").read_text().split("## Claims")[0]
+    assert "**Fewer runs than configured**" in head and "fig3 2 of 3" in head
+    rep.write_report(out, select_configs(["fig3"], runs=2, episodes=200))
+    assert "Fewer runs" not in (out / "report.md").read_text()
+
+
+def test_flag_intervals_are_clipped():
+    s = Stat(np.array([600.0, 100.0]), np.array([6.0, 1.0]), np.array([80.0, 12.0]))
+    text = rep._fmt(s, "flags")
+    lo, hi = (float(x) for x in text.split("[")[1].rstrip("]").split(", "))
+    assert lo == 0.0 and hi == 6.0  # the raw t interval of two runs is far wider
+
+
+def test_cost_aware_headline_is_in_low_level_steps():
+    from planshape.envs.flag_costs import cost_aware_plan
+    from planshape.experiments.reproduction.runner import shaping_for
+
+    tables, info = shaping_for(default_configs()["cost-aware-sarsa"], "cost-aware")
+    cap = cost_aware_plan("correct")
+    # omega = 1: the table holds the low-level cost at each plan state (71 steps at the last one).
+    assert tables.plan_weight == 1.0 and tables.plan_step.max() == int(cap.step_values[-1]) > 16
+
+
+def test_level_plot(tmp_path):
+    from planshape.experiments.reproduction.plots import make_plots
+    from planshape.experiments.reproduction.runner import run_configs
+
+    cfgs = select_configs(["level-control", "level-c0", "level-c600"], runs=2, episodes=60)
+    run_configs(cfgs, tmp_path, jobs=1, progress=False)
+    written = make_plots(tmp_path, cfgs)
+    assert tmp_path / "plots" / "level.png" in written
+    assert not any(p.name.startswith("level-c") for p in written)  # no curve plot per constant

@@ -5,10 +5,22 @@ hyperparameters each experiment uses. The report (:mod:`planshape.experiments.re
 refers to configs by name.
 
 Shapings (Section V) map onto registered potentials (:data:`SHAPING_POTENTIALS`):
-``none`` (no shaping), ``plan`` (Fig. 1 over the STRIPS plan), ``mdp`` (abstract-MDP
-potential), ``flags`` (goal-count over ``taken``, the paper's flags(s)), ``composed``
-(plan + flags) and ``mdp-path`` (Fig. 1 over the abstract MDP's best path, the paper's
-proposed improvement).
+``none`` (no shaping), ``plan`` (Fig. 1 over the STRIPS plan), ``mdp`` (the abstract MDP's
+value function used directly, Section III-B: potential ``mdp-vi``, Φ = 100·0.99^d(z)),
+``flags`` (goal-count over ``taken``, the paper's flags(s)), ``composed`` (plan + flags) and
+``mdp-path`` (Fig. 1 over the abstract MDP's best path, the paper's proposed improvement).
+Beyond the paper: ``mdp-shifted`` (the shifted distance ω·(d(z0) − d(z)), Φ(z0) = 0, the
+reproduction's ``mdp`` before issue 10), ``mdp-relative`` (``mdp-vi`` − Φ(z0)), ``mdp-return``
+and ``cost-aware``.
+
+The headline configurations (the ones claims 1-12 are judged on) follow the paper where it
+speaks: ω = 1 (Fig. 5 gives potentials in plan steps) and the raw potential of terminal
+states (the paper never zeroes it). Planshape's own defaults (scale "auto", zero terminal Φ)
+are named variants (``fig3-scaled``, ``fig3-zero-terminal``, ``fig7-scaled``).
+
+Levels: ``offset`` and ``q_init`` take a number or :data:`LEVEL` / ``"-" + LEVEL``, the level of
+the literal MDP potential, Φ_mdp-vi(z0) of the config's pair (about 100·0.99^16 = 85.1),
+computed by the runner from the potential rather than typed in.
 
 Plans: a config's ``plan_source`` is ``None`` (the pair's fixed plan file when it has one,
 Fig. 5 for ``correct``, else the planner ``planner``), a path to a plan file (relative to
@@ -17,6 +29,7 @@ Fig. 5 for ``correct``, else the planner ``planner``), a path to a plan file (re
 
 from __future__ import annotations
 
+import math
 import zlib
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field, replace
@@ -31,7 +44,9 @@ from planshape.errors import ConfigurationError
 SHAPING_POTENTIALS: dict[str, str | None] = {
     "none": None,
     "plan": "plan",
-    "mdp": "mdp",
+    # Section III-B read literally: V of the abstract MDP (value iteration, R = 100 on entering
+    # the goal, gamma_vi = 0.99) used directly as the potential.
+    "mdp": "mdp-vi",
     "flags": "goal-count",
     "composed": "composed",
     "mdp-path": "mdp-path",
@@ -40,9 +55,29 @@ SHAPING_POTENTIALS: dict[str, str | None] = {
     "cost-aware": "cost-aware",
     # Beyond the paper: the abstract MDP with the maze's own reward (ends in the goal area, 100 per flag).
     "mdp-return": "mdp-return",
+    # Beyond the paper: the shifted distance omega * (d(z0) - d(z)) (Phi(z0) = 0), the
+    # reproduction's mdp before issue 10; the level-effect experiment's "mdp" at level 0.
+    "mdp-shifted": "mdp",
+    # Beyond the paper: mdp-vi minus its level Phi(z0), the literal potential shifted to 0 at z0.
+    "mdp-relative": "mdp-vi",
 }
+#: Options a shaping passes to its potential beyond the config's (never filtered: an option the
+#: potential does not take is an error).
+SHAPING_OPTIONS: dict[str, dict[str, Any]] = {"mdp-relative": {"relative": True}}
 #: The paper's five shaping options (Section V).
 FIVE: tuple[str, ...] = ("none", "plan", "mdp", "flags", "composed")
+#: The four shapings that have a potential (variants borrow ``none`` from the headline config:
+#: without a potential, scale, terminal potential and offset change nothing).
+SHAPED: tuple[str, ...] = ("plan", "mdp", "flags", "composed")
+#: ``offset`` / ``q_init`` value standing for the literal MDP potential's level Phi_mdp-vi(z0).
+LEVEL = "mdp-level"
+_LEVELS = (LEVEL, "-" + LEVEL)
+#: Greedy tie-breaking of the learners: uniformly at random (the default) or the first index.
+TIE_BREAKS = ("random", "first")
+#: The level-effect sweep's constants (issue 10, typed as given there).
+LEVEL_SWEEP: tuple[float, ...] = (0.0, 16.0, 30.0, 50.0, 84.0, 150.0, 300.0, 600.0)
+#: The sweep's constants in ``--quick``.
+QUICK_LEVEL_SWEEP: tuple[float, ...] = (0.0, 84.0, 600.0)
 
 
 @dataclass(frozen=True)
@@ -61,8 +96,14 @@ class ExperimentConfig:
         runs, episodes: repetitions and episodes per run.
         gamma, alpha, eps_start, eps_end: Section V's parameters.
         planning_steps: Dyna-Q's ``n``.
-        scale, max_return: the potentials' scale (``"auto"``: ``max_return`` / range).
-        zero_terminal: ``Phi`` of terminal states is 0 in ``F``.
+        scale, max_return: the potentials' scale ω (``"auto"``: ``max_return`` / range); 1 in the
+            headline configs (the paper's plan steps).
+        zero_terminal: ``Phi`` of terminal states is 0 in ``F`` (``False`` in the headline
+            configs: the paper keeps the raw terminal potential).
+        offset: a constant added to every shaping's ``Phi`` (after scaling; a number or
+            :data:`LEVEL` / ``"-mdp-level"``); 0 changes nothing.
+        q_init: the learners' initial Q value (a number or :data:`LEVEL` / ``"-mdp-level"``).
+        tie_break: greedy tie-breaking, ``"random"`` (uniform, the default) or ``"first"``.
         record_episodes: record abstract-state visits in the first this-many episodes (Fig. 4).
         max_episode_steps: steps after which an episode is truncated: planshape's safeguard
             (:data:`planshape.envs.MAX_EPISODE_STEPS`), the paper names no limit.
@@ -83,9 +124,12 @@ class ExperimentConfig:
     eps_start: float = DEFAULT_EPS_START
     eps_end: float = DEFAULT_EPS_END
     planning_steps: int = DEFAULT_PLANNING_STEPS
-    scale: float | str = "auto"
+    scale: float | str = 1.0
     max_return: float = MAX_RETURN
-    zero_terminal: bool = True
+    zero_terminal: bool = False
+    offset: float | str = 0.0
+    q_init: float | str = 0.0
+    tie_break: str = "random"
     record_episodes: int = 0
     max_episode_steps: int = MAX_EPISODE_STEPS
     planner_timeout: float = 120.0
@@ -100,6 +144,20 @@ class ExperimentConfig:
                 )
         if self.runs < 1 or self.episodes < 1:
             raise ConfigurationError(f"config {self.name!r}: runs and episodes must be >= 1")
+        for name in ("offset", "q_init"):
+            _check_level(self.name, name, getattr(self, name))
+        if self.tie_break not in TIE_BREAKS:
+            raise ConfigurationError(
+                f"config {self.name!r}: tie_break must be one of {', '.join(TIE_BREAKS)}, got {self.tie_break!r}"
+            )
+        if self.offset != 0.0 and "cost-aware" in self.shapings:
+            raise ConfigurationError(
+                f"config {self.name!r}: offset={self.offset!r} is not supported for the cost-aware shaping "
+                "(its potential is not built by build_potential); use offset 0 or another shaping"
+            )
+        if not isinstance(self.zero_terminal, bool):
+            raise ConfigurationError(f"config {self.name!r}: zero_terminal must be True or False, "
+                                     f"got {self.zero_terminal!r}")
 
     def to_json(self) -> dict[str, Any]:
         """A JSON-able dict (a callable plan source is named by its qualified name)."""
@@ -109,6 +167,22 @@ class ExperimentConfig:
             d["plan_source"] = f"callable:{getattr(src, '__module__', '?')}.{getattr(src, '__qualname__', repr(src))}"
         d["shapings"] = list(self.shapings)
         return d
+
+
+def _check_level(config: str, name: str, value: Any) -> None:
+    if isinstance(value, str):
+        if value not in _LEVELS:
+            raise ConfigurationError(
+                f"config {config!r}: {name} must be a number or one of {', '.join(map(repr, _LEVELS))}, got {value!r}"
+            )
+        return
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ConfigurationError(f"config {config!r}: {name} must be a finite number or {LEVEL!r}, got {value!r}")
+
+
+def level_name(c: float) -> str:
+    """The config-name suffix of a sweep constant: ``c16``, ``c600``, ``c12.5``."""
+    return f"c{c:g}"
 
 
 def stable_hash(*parts: str) -> int:
@@ -129,39 +203,98 @@ def _both(name: str, figure: str, pair: str, **kw: Any) -> list[ExperimentConfig
 
 
 def default_configs() -> dict[str, ExperimentConfig]:
-    """Every experiment of the reproduction, by name, in report order."""
+    """Every experiment of the reproduction, by name, in report order.
+
+    The paper's experiments come first (:data:`PAPER_EXPERIMENTS` and the mdp-path proposal), in
+    the paper's settings (ω = 1, raw terminal potential, ``mdp`` = ``mdp-vi``); then the rows
+    beyond the paper: the settings variants, the other mdp potentials, the level-effect
+    experiment, the sensitivity rows and the other map reconstructions.
+    """
     configs = [
         # Fig. 3 (return), Fig. 6 (steps of the same runs) and Fig. 4 (visits of the first 50
         # episodes; recording is cheap, so every run records and run 0 is the paper's single run).
         ExperimentConfig("fig3", "Fig. 3, 4, 6", "correct", "sarsa", record_episodes=50),
         ExperimentConfig("fig7", "Fig. 7", "correct", "dyna_q"),
-        # The paper keeps the potential of terminal states; planshape zeroes it by default (Grzes 2017).
-        ExperimentConfig("fig3-raw-terminal", "Fig. 3 with the paper's raw terminal potential", "correct", "sarsa",
-                         zero_terminal=False),
-        # The paper's potentials are in plan steps (omega = 1); the default scales them to the return 600.
-        ExperimentConfig("fig3-unscaled", "Fig. 3 with unscaled potentials (omega = 1)", "correct", "sarsa", scale=1.0),
-        # Tests our explanation of claims 2-4: an abstract MDP that, like the maze, pays per flag on arrival.
-        ExperimentConfig("fig3-mdp-return", "Fig. 3, 4 with the abstract MDP of the maze's own reward", "correct",
-                         "sarsa", shapings=("mdp-return",), record_episodes=50),
         ExperimentConfig("plan-too-long-sarsa", "Fig. 8, VII-B1 (SARSA)", "plan-too-long", "sarsa"),
         ExperimentConfig("plan-too-long-dyna", "VII-B1 (Dyna-Q)", "plan-too-long", "dyna_q"),
         *_both("impossible-transition", "VII-B2", "impossible-transition"),
         *_both("missing-goal", "VII-B3", "missing-goal"),
         *_both("wrong-sequence", "VII-B4", "wrong-sequence"),
         *_both("mdp-path", "VII-A1 proposal", "correct", shapings=("mdp-path",)),
+        # Planshape's defaults as variants of the paper's settings (the shapings with a potential;
+        # the report borrows the headline's no-shaping runs, which these settings do not change).
+        ExperimentConfig("fig3-scaled", "Fig. 3 with potentials scaled to the return 600 (planshape's default)",
+                         "correct", "sarsa", shapings=SHAPED, scale="auto"),
+        ExperimentConfig("fig3-zero-terminal", "Fig. 3 with Phi(terminal) = 0 (planshape's default)", "correct",
+                         "sarsa", shapings=SHAPED, zero_terminal=True),
+        ExperimentConfig("fig7-scaled", "Fig. 7 with potentials scaled to the return 600 (planshape's default)",
+                         "correct", "dyna_q", shapings=SHAPED, scale="auto"),
+        # The reproduction's mdp before issue 10: the shifted distance, Phi(z0) = 0.
+        ExperimentConfig("fig3-mdp-shifted", "Fig. 3, 4 with the shifted-distance MDP potential", "correct", "sarsa",
+                         shapings=("mdp-shifted",), record_episodes=50),
+        ExperimentConfig("fig7-mdp-shifted", "Fig. 7 with the shifted-distance MDP potential", "correct", "dyna_q",
+                         shapings=("mdp-shifted",)),
+        # Tests an explanation of claims 2-4: an abstract MDP that, like the maze, pays per flag on arrival.
+        ExperimentConfig("fig3-mdp-return", "Fig. 3, 4 with the abstract MDP of the maze's own reward", "correct",
+                         "sarsa", shapings=("mdp-return",), record_episodes=50),
         # Beyond the paper (issue 6): plans that know the low-level cost of abstract actions.
         *_both("cost-aware", "beyond the paper: cost-aware plan", "correct", shapings=("cost-aware",)),
         *_both("wrong-sequence-cost-aware", "beyond the paper: cost-aware plan", "wrong-sequence",
                shapings=("cost-aware",)),
+        # The level effect (issue 10, beyond the paper): plan shaping at mdp-vi's level fails like
+        # mdp-vi, mdp-vi moved to 0 at z0 does not; a sweep of the constant for plan and mdp-shifted.
+        ExperimentConfig("level-control", "level effect: plan + Phi_mdp-vi(z0)", "correct", "sarsa",
+                         shapings=("plan",), offset=LEVEL),
+        ExperimentConfig("level-relative", "level effect: mdp-vi - Phi_mdp-vi(z0)", "correct", "sarsa",
+                         shapings=("mdp-relative",)),
+        *[
+            ExperimentConfig(f"level-{level_name(c)}", f"level effect: Phi + {c:g}", "correct", "sarsa",
+                             shapings=("plan", "mdp-shifted"), runs=5, offset=c)
+            for c in LEVEL_SWEEP
+        ],
+        # Sensitivity (issue 10). Q's initial value: starting Q at c is like adding c to every
+        # potential (Wiewiora 2003), so +level predicts that plan shaping fails as level-control
+        # does, and -level that mdp-vi recovers as level-relative does. Only mdp runs at -level:
+        # pessimistic values trap the other learners (in --quick every episode of none, plan,
+        # flags and composed ran to the 10,000-step cap, ~10^9 steps a full run).
+        ExperimentConfig("fig3-q-init-level", "Fig. 3 with Q initialised to Phi_mdp-vi(z0)", "correct", "sarsa",
+                         q_init=LEVEL),
+        ExperimentConfig("fig3-q-init-minus-level", "Fig. 3, mdp-vi with Q initialised to -Phi_mdp-vi(z0)", "correct",
+                         "sarsa", shapings=("mdp",), q_init="-" + LEVEL),
+        # Greedy ties broken by the first action index instead of uniformly. Without shaping the
+        # learner then never leaves its first greedy loop (every --quick episode ran to the cap),
+        # so none is not run and claim 1 is not re-checked.
+        ExperimentConfig("fig3-tie-first", "Fig. 3 with greedy ties broken by the first action", "correct", "sarsa",
+                         shapings=SHAPED, tie_break="first"),
+        # The map is a reconstruction (Fig. 2 is only described): two others, same knowledge.
+        *[
+            ExperimentConfig(f"fig3-{alt}", f"Fig. 3, 4 on the map reconstruction {alt}", f"correct-{alt}", "sarsa",
+                             record_episodes=50)
+            for alt in MAP_VARIANTS
+        ],
     ]
     return {c.name: c for c in configs}
 
+
+#: The other reconstructions of Fig. 2's map (pairs ``correct-<name>``).
+MAP_VARIANTS: tuple[str, ...] = ("alt1", "alt2")
+
+#: The paper's experiments (claim 11 counts these, not the variants).
+PAPER_EXPERIMENTS: tuple[str, ...] = (
+    "fig3", "fig7", "plan-too-long-sarsa", "plan-too-long-dyna", "impossible-transition-sarsa",
+    "impossible-transition-dyna", "missing-goal-sarsa", "missing-goal-dyna", "wrong-sequence-sarsa",
+    "wrong-sequence-dyna",
+)
+
+#: The level-effect experiment's configs.
+LEVEL_CONFIGS: tuple[str, ...] = ("level-control", "level-relative", *(f"level-{level_name(c)}" for c in LEVEL_SWEEP))
 
 #: Aliases accepted by ``--only``: figure names and experiment families.
 ALIASES: dict[str, tuple[str, ...]] = {
     "fig4": ("fig3",),
     "fig6": ("fig3",),
     "fig8": ("plan-too-long-sarsa",),
+    "paper": (*PAPER_EXPERIMENTS, "mdp-path-sarsa", "mdp-path-dyna"),
     "correct": ("fig3", "fig7"),
     "plan-too-long": ("plan-too-long-sarsa", "plan-too-long-dyna"),
     "impossible-transition": ("impossible-transition-sarsa", "impossible-transition-dyna"),
@@ -170,7 +303,20 @@ ALIASES: dict[str, tuple[str, ...]] = {
     "mdp-path": ("mdp-path-sarsa", "mdp-path-dyna"),
     "cost-aware": ("cost-aware-sarsa", "cost-aware-dyna", "wrong-sequence-cost-aware-sarsa",
                    "wrong-sequence-cost-aware-dyna"),
+    "variants": ("fig3-scaled", "fig3-zero-terminal", "fig7-scaled", "fig3-mdp-shifted", "fig7-mdp-shifted",
+                 "fig3-mdp-return"),
+    "level": LEVEL_CONFIGS,
+    "sensitivity": ("fig3-q-init-level", "fig3-q-init-minus-level", "fig3-tie-first"),
+    "maps": tuple(f"fig3-{alt}" for alt in MAP_VARIANTS),
 }
+
+#: What ``--quick`` runs without ``--only``: every config but the sweep's intermediate constants,
+#: so each family has its short form (see ``planshape.cli.reproduce_cmd``).
+QUICK: tuple[str, ...] = tuple(
+    n for n in (*ALIASES["paper"], *ALIASES["variants"], *ALIASES["cost-aware"], *ALIASES["sensitivity"],
+                *ALIASES["maps"], "level-control", "level-relative")
+) + tuple(f"level-{level_name(c)}" for c in QUICK_LEVEL_SWEEP)
+ALIASES["quick"] = QUICK
 
 
 def select_configs(
@@ -214,9 +360,19 @@ def select_configs(
 __all__ = [
     "ALIASES",
     "FIVE",
+    "LEVEL",
+    "LEVEL_CONFIGS",
+    "LEVEL_SWEEP",
+    "MAP_VARIANTS",
+    "PAPER_EXPERIMENTS",
+    "QUICK",
+    "SHAPED",
+    "SHAPING_OPTIONS",
     "SHAPING_POTENTIALS",
+    "TIE_BREAKS",
     "ExperimentConfig",
     "default_configs",
+    "level_name",
     "run_seed",
     "select_configs",
     "stable_hash",

@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from planshape.experiments.reproduction.configs import ExperimentConfig
-from planshape.experiments.reproduction.runner import load_run
+from planshape.experiments.reproduction.configs import LEVEL_CONFIGS, LEVEL_SWEEP, ExperimentConfig, level_name
+from planshape.experiments.reproduction.runner import load_run, resolve_level
+from planshape.experiments.stats import final_mean, t_interval
 from planshape.fileio import write_atomic
 
 #: Points drawn per curve: one per geometric episode bin.
@@ -105,12 +106,80 @@ def visits_plot(out: Path, c: ExperimentConfig, path: Path, run: int = 0) -> Pat
     return _save(plt, fig, path)
 
 
+def _final_flags(out: Path, c: ExperimentConfig, shaping: str) -> np.ndarray:
+    vals = []
+    for r in range(c.runs):
+        a = load_run(out / "runs" / c.name / shaping / f"run{r}.npz")
+        if a is not None:
+            vals.append(final_mean(a["flags"]))
+    return np.asarray(vals, dtype=np.float64)
+
+
+def level_plot(out: Path, configs: list[ExperimentConfig], path: Path) -> Path | None:
+    """The level-effect experiment: final flags against the constant c added to Phi.
+
+    One line per shaping of the sweep (plan, mdp-shifted): mean final flags over runs with its
+    95 % Student-t interval clipped to [0, 6], at each c of the sweep configs loaded; the level
+    of mdp-vi at the start (``level-control``'s c) is marked, with the control and
+    ``level-relative`` as single points when they ran. ``None`` when no sweep config ran.
+    """
+    by_name = {c.name: c for c in configs}
+    sweep = [(c, by_name[f"level-{level_name(c)}"]) for c in LEVEL_SWEEP if f"level-{level_name(c)}" in by_name]
+    if not sweep:
+        return None
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    drawn = False
+    for shaping, marker in (("plan", "o"), ("mdp-shifted", "s")):
+        xs, ms, los, his = [], [], [], []
+        for c, cfg in sweep:
+            if shaping not in cfg.shapings:
+                continue
+            f = _final_flags(out, cfg, shaping)
+            if f.size == 0:
+                continue
+            lo, hi = t_interval(f, bounds=(0.0, 6.0))
+            xs.append(c)
+            ms.append(f.mean())
+            los.append(f.mean() - lo)
+            his.append(hi - f.mean())
+        if xs:
+            ax.errorbar(xs, ms, yerr=[los, his], marker=marker, capsize=3, lw=1.2, label=f"{shaping} + c")
+            drawn = True
+    if not drawn:
+        plt.close(fig)
+        return None
+    ctl = by_name.get("level-control")
+    if ctl is not None:
+        level = resolve_level(ctl, ctl.offset)
+        ax.axvline(level, color="grey", ls=":", lw=1, label=f"mdp-vi level Phi(z0) = {level:.1f}")
+        for name, shaping, x, label in (("level-control", "plan", level, "plan + level"),
+                                        ("level-relative", "mdp-relative", 0.0, "mdp-vi - level")):
+            cfg = by_name.get(name)
+            f = _final_flags(out, cfg, shaping) if cfg is not None else np.zeros(0)
+            if f.size:
+                lo, hi = t_interval(f, bounds=(0.0, 6.0))
+                ax.errorbar([x], [f.mean()], yerr=[[f.mean() - lo], [hi - f.mean()]], marker="D", ls="none",
+                            capsize=3, label=label)
+    ax.set_xscale("symlog", linthresh=10.0)
+    ax.set_ylim(-0.2, 6.2)
+    ax.set_xlabel("constant c added to Phi (symmetric log scale)")
+    ax.set_ylabel("final flags (mean, 95 % interval)")
+    ax.set_title("Level effect: SARSA on the correct world, omega = 1, Q initialised to 0", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(plt, fig, path)
+
+
 def make_plots(out: str | Path, configs: list[ExperimentConfig]) -> list[Path]:
     """Every figure for the configs; returns the files written (into ``out/plots``)."""
     out = Path(out)
     plots = out / "plots"
     written: list[Path | None] = []
+    written.append(level_plot(out, configs, plots / "level.png"))
     for c in configs:
+        if c.name in LEVEL_CONFIGS:  # level.png shows them; a curve per constant would only repeat it
+            continue
         label = {"fig3": "fig3", "fig7": "fig7", "plan-too-long-sarsa": "fig8"}.get(c.name, c.name)
         written.append(
             curve_plot(
@@ -138,4 +207,4 @@ def make_plots(out: str | Path, configs: list[ExperimentConfig]) -> list[Path]:
     return [p for p in written if p is not None]
 
 
-__all__ = ["make_plots", "smooth"]
+__all__ = ["level_plot", "make_plots", "smooth"]

@@ -4,7 +4,9 @@ Layout of ``out``::
 
     config.json                       every config, hyperparameters and library versions
     summary.csv                       one row per run (final performance)
-    runs/<config>/<shaping>/run<r>.npz   env_return (float64), flags (int8), steps (int32)
+    runs/<config>/<shaping>/run<r>.npz   env_return (float64), flags (int8), steps (int32),
+                                         truncated (bool: cut at the 10,000-step cap, planshape's
+                                         safeguard; the paper names no limit), seed
                                          [+ entries, visited_abstract, visited_states]
     runs/<config>/<shaping>/run<r>.json  the job's config, seed, fingerprint and timing
     .lock                             held (``fcntl.flock``) while a process writes here
@@ -46,7 +48,13 @@ from planshape.envs import ABSTRACT_PREDICATES, FLAG_REWARD
 from planshape.errors import ConfigurationError, MemoryLimitError, OutputLockedError, OutputPathError, PlanshapeError
 from planshape.experiments.compiled.engine import Learner, Shaping, World, run_engine
 from planshape.experiments.compiled.tabulate import world_of
-from planshape.experiments.reproduction.configs import SHAPING_POTENTIALS, ExperimentConfig, run_seed
+from planshape.experiments.reproduction.configs import (
+    LEVEL,
+    SHAPING_OPTIONS,
+    SHAPING_POTENTIALS,
+    ExperimentConfig,
+    run_seed,
+)
 from planshape.experiments.stats import FINAL_WINDOW, final_mean
 from planshape.fileio import write_atomic, write_json_atomic
 
@@ -121,14 +129,21 @@ def _cached_plan(domain: str, problem: str, planner: str, plan_file: str | None,
 
 
 def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = None) -> tuple[Shaping | None, dict]:
-    """The engine tables of one shaping of a config, and a description for the records."""
+    """The engine tables of one shaping of a config, and a description for the records.
+
+    The config's ``offset`` (resolved by :func:`resolve_level`) is passed to every potential as
+    :func:`~planshape.potentials.build_potential`'s ``offset``; a shaping's own options
+    (:data:`~planshape.experiments.reproduction.configs.SHAPING_OPTIONS`) are passed unfiltered,
+    so a potential that does not take one raises.
+    """
     from planshape.envs import get_pair, load_map
     from planshape.experiments.compiled.tabulate import tabulate
-    from planshape.potentials import build_potential, potential_options
+    from planshape.potentials import PlanPotential, build_potential, potential_options
 
     pot_name = SHAPING_POTENTIALS[shaping]
     if pot_name is None:
         return None, {"potential": None}
+    offset = resolve_level(config, config.offset, "offset")
     key = (
         config.pair,
         shaping,
@@ -138,6 +153,7 @@ def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = Non
         config.max_return,
         config.gamma,
         config.zero_terminal,
+        offset,
     )
     if cache is not None and key in cache:
         return cache[key]
@@ -147,7 +163,13 @@ def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = Non
 
         cap = cost_aware_plan(config.pair, config.planner, timeout=config.planner_timeout,
                               max_return=config.max_return)
-        pot, plan = cap.potential, cap.plan
+        plan = cap.plan
+        # omega = 1 keeps the step values in low-level steps (the headline's unit: one per step);
+        # "auto" is cost_aware_plan's own scaling to max_return.
+        pot = cap.potential if config.scale == "auto" else PlanPotential(
+            list(cap.states), scale=float(config.scale), predicates=ABSTRACT_PREDICATES,
+            step_values=list(cap.step_values),
+        )
         plan_desc = f"cost-aware {config.planner}, flags {' '.join(cap.flags)}, low-level cost {cap.cost:g}"
     else:
         task, plan, plan_desc = plan_for(config)
@@ -161,6 +183,9 @@ def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = Non
                 "mdp_gamma": config.gamma,
             }
         accepted = potential_options(pot_name)
+        own = dict(SHAPING_OPTIONS.get(shaping, {}))
+        if offset != 0.0:
+            own["offset"] = offset
         pot = build_potential(
             pot_name,
             task,
@@ -169,6 +194,7 @@ def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = Non
             max_return=config.max_return,
             predicates=ABSTRACT_PREDICATES,
             **{k: v for k, v in options.items() if k in accepted},
+            **own,
         )
     tables = tabulate(pot, load_map(pair.map_name), config.gamma, config.zero_terminal)
     info = {
@@ -177,10 +203,63 @@ def shaping_for(config: ExperimentConfig, shaping: str, cache: dict | None = Non
         "plan": plan_desc,
         "plan_length": int(plan.length),
         "plan_actions": list(plan.actions),
+        "offset": offset,
     }
     if cache is not None:
         cache[key] = (tables, info)
     return tables, info
+
+
+def start_abstract_id(map_name: str) -> int:
+    """The abstract id of a map's start state (flags on the start cell are taken at once)."""
+    world = _world(map_name, 1)
+    flag = int(world.flag_of_cell[world.start_cell])
+    return world.abstract_index(world.start_cell, 0 if flag < 0 else 1 << flag)
+
+
+@cache
+def _mdp_level(pair: str, scale: float | str, max_return: float, gamma: float, planner: str,
+               timeout: float) -> float:
+    from planshape.experiments.reproduction.configs import ExperimentConfig as _Config
+
+    probe = _Config("level-probe", "", pair, "sarsa", shapings=("mdp",), planner=planner, scale=scale,
+                    max_return=max_return, gamma=gamma, planner_timeout=timeout)
+    tables, _ = shaping_for(probe, "mdp")
+    assert tables is not None
+    z0 = start_abstract_id(get_map_name(probe))
+    # mdp-vi is static: Phi(z0) is its table entry (no plan term).
+    return float(tables.static_phi[z0])
+
+
+def resolve_level(config: ExperimentConfig, value: float | str, what: str = "offset") -> float:
+    """A config's ``offset`` or ``q_init`` as a number.
+
+    :data:`~planshape.experiments.reproduction.configs.LEVEL` is the literal MDP potential's
+    level, Phi of ``mdp-vi`` at the start state of the config's pair, with the config's scale
+    (100·0.99^16 ≈ 85.1 on the correct world with ω = 1), computed from the potential;
+    ``"-mdp-level"`` is its negative; a number is itself.
+    """
+    if isinstance(value, str):
+        sign = -1.0 if value.startswith("-") else 1.0
+        if value.lstrip("-") != LEVEL:
+            raise ConfigurationError(f"config {config.name!r}: {what} must be a number or {LEVEL!r}, got {value!r}")
+        return sign * _mdp_level(config.pair, config.scale, config.max_return, config.gamma, config.planner,
+                                 config.planner_timeout)
+    return float(value)
+
+
+def learner_of(config: ExperimentConfig) -> Learner:
+    """The engine learner of a config (``q_init`` resolved by :func:`resolve_level`)."""
+    return Learner(
+        kind=config.learner,
+        alpha=config.alpha,
+        gamma=config.gamma,
+        eps_start=config.eps_start,
+        eps_end=config.eps_end,
+        planning_steps=config.planning_steps,
+        q_init=resolve_level(config, config.q_init, "q_init"),
+        tie_break=config.tie_break,
+    )
 
 
 @cache
@@ -223,13 +302,20 @@ def _pddl_files(config: ExperimentConfig) -> dict[str, str]:
 
 
 def job_fingerprint(
-    config: ExperimentConfig, shaping: str, seed: tuple[int, ...], tables: Shaping | None, info: dict[str, Any]
+    config: ExperimentConfig,
+    shaping: str,
+    seed: tuple[int, ...],
+    tables: Shaping | None,
+    info: dict[str, Any],
+    learner: Learner | None = None,
 ) -> str:
     """A hash of everything that determines a run's numbers.
 
     It covers the config's fields (all but ``runs``, which does not change any one run), the
     shaping, the run's seed, the tabulated potential (its arrays and scalars) and the plan's
-    actions, the maze's arrays, the planshape version and the SHA-256 of the PDDL and plan files.
+    actions, the maze's arrays, the planshape version and the SHA-256 of the PDDL and plan files,
+    and the learner as the engine gets it (``q_init`` and ``offset`` resolved to numbers, so that
+    a change of the level they name is a change of the run).
     """
     world = _world(get_map_name(config), config.max_episode_steps)
     pot = None
@@ -251,6 +337,8 @@ def job_fingerprint(
         + f"/{world.start_cell}/{world.goal_cell}/{world.n_flags}/{world.max_episode_steps}",
         "planshape": _planshape_version(),
         "pddl": _pddl_files(config),
+        "offset": info.get("offset", 0.0),
+        "learner": None if learner is None else {f.name: getattr(learner, f.name) for f in fields(learner)},
     }
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:24]
 
@@ -270,19 +358,12 @@ def expand(configs: Iterable[ExperimentConfig], base_seed: int = DEFAULT_SEED) -
     jobs = []
     for c in configs:
         pair = get_pair(c.pair)
-        learner = Learner(
-            kind=c.learner,
-            alpha=c.alpha,
-            gamma=c.gamma,
-            eps_start=c.eps_start,
-            eps_end=c.eps_end,
-            planning_steps=c.planning_steps,
-        )
+        learner = learner_of(c)
         for s in c.shapings:
             tables, info = shaping_for(c, s, cache)
             for r in range(c.runs):
                 seed = tuple(run_seed(base_seed, c, s, r))
-                fp = job_fingerprint(c, s, seed, tables, info)
+                fp = job_fingerprint(c, s, seed, tables, info, learner)
                 meta = {
                     "config": c.to_json(),
                     "shaping": s,
@@ -291,6 +372,7 @@ def expand(configs: Iterable[ExperimentConfig], base_seed: int = DEFAULT_SEED) -
                     "base_seed": int(base_seed),
                     "fingerprint": fp,
                     "shaping_info": info,
+                    "q_init": learner.q_init,
                 }
                 jobs.append(
                     Job(
@@ -376,6 +458,8 @@ def run_job(job: Job, out: Path) -> dict[str, Any]:
         "env_return": res.env_return.astype(np.float64),
         "flags": res.flags.astype(np.int8),
         "steps": res.steps.astype(np.int32),
+        # Cut at the step cap (planshape's safeguard, the paper names none): counted per config.
+        "truncated": np.asarray(res.truncated, dtype=np.bool_),
         "seed": np.asarray(job.seed, dtype=np.int64),
     }
     if res.visits is not None:
@@ -405,8 +489,21 @@ def summary_row(job: Job, arrays: dict[str, np.ndarray], seconds: float | None =
         "final_flags": final_mean(arrays["flags"]),
         "final_steps": final_mean(arrays["steps"]),
         "total_steps": int(arrays["steps"].astype(np.int64).sum()),
+        "capped": capped_episodes(arrays, job.max_episode_steps),
         "seconds": "" if seconds is None else round(seconds, 3),
     }
+
+
+def capped_episodes(arrays: dict[str, np.ndarray], max_episode_steps: int) -> int:
+    """Episodes of a run cut at the step cap (planshape's safeguard; the paper names no limit).
+
+    From the run's ``truncated`` array; a run file written before it existed counts the episodes
+    that ran to the cap (``steps >= max_episode_steps``), which is the same unless an episode
+    reached the goal on exactly its last allowed step.
+    """
+    if "truncated" in arrays:
+        return int(np.asarray(arrays["truncated"]).sum())
+    return int((np.asarray(arrays["steps"]) >= max_episode_steps).sum())
 
 
 def load_run(path: Path) -> dict[str, np.ndarray] | None:
@@ -795,6 +892,7 @@ def write_summary(out: Path, rows: list[dict[str, Any]]) -> Path:
         "final_flags",
         "final_steps",
         "total_steps",
+        "capped",
         "seconds",
     ]
 
@@ -888,6 +986,20 @@ def run_configs(
         return _run_locked(configs, out, requested, base_seed, progress)
 
 
+def job_cost(job: Job) -> float:
+    """A job's estimated cost in SARSA step units: ``episodes``, times ``1 + n`` for Dyna-Q with ``n`` planning steps.
+
+    Only its order matters: it ranks jobs for :func:`submission_order`.
+    """
+    per_step = 1 + job.learner.planning_steps if job.learner.kind == "dyna_q" else 1
+    return float(job.episodes) * per_step
+
+
+def submission_order(jobs: list[Job]) -> list[Job]:
+    """The jobs in the order they go to the pool: highest :func:`job_cost` first, ties in their own order."""
+    return [job for _, job in sorted(enumerate(jobs), key=lambda ij: (-job_cost(ij[1]), ij[0]))]
+
+
 def _run_locked(configs: list[ExperimentConfig], out: Path, requested: int, base_seed: int,
                 progress: bool) -> RunStats:
     t0 = time.perf_counter()
@@ -923,8 +1035,9 @@ def _run_locked(configs: list[ExperimentConfig], out: Path, requested: int, base
                 run_job(job, out)
                 bar.update(1)
         else:
-            # Longest jobs first (Dyna-Q, then by episodes) so the pool does not end on a straggler.
-            todo.sort(key=lambda j: (j.learner.kind != "dyna_q", -j.episodes))
+            # Longest jobs first so the pool does not end on a straggler; results do not depend on
+            # the order (each job has its own seed) and the summary keeps the jobs' own order.
+            todo = submission_order(todo)
             pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(os.getpid(),))
             try:
                 pending = {pool.submit(run_job, job, out) for job in todo}
@@ -997,15 +1110,19 @@ __all__ = [
     "check_memory",
     "describe_out",
     "expand",
+    "capped_episodes",
     "job_fingerprint",
+    "learner_of",
     "load_run",
     "lock_output",
     "plan_for",
     "read_meta",
+    "resolve_level",
     "run_configs",
     "run_job",
     "run_memory",
     "shaping_for",
+    "start_abstract_id",
     "terminate_raises",
     "versions",
 ]
