@@ -4,6 +4,7 @@ Driven by the registry: every installed backend runs here (CI installs the plann
 unified-planning's one-shot planners are exercised there).
 """
 
+import multiprocessing
 import os
 import time
 from pathlib import Path
@@ -326,3 +327,29 @@ def test_the_factory_is_not_built_on_import():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.strip() == "[]"
+
+
+# ----------------------------------------------------------------------------- inside daemonic processes
+
+
+def _solve_in_daemon(queue):
+    from planshape import load_task, solve
+
+    try:
+        plan = solve(load_task(FLAGS_DOMAIN, FLAGS_PROBLEM), "fast-downward-opt", timeout=60)
+        queue.put(len(plan.actions))
+    except BaseException as exc:  # the parent asserts on what arrives
+        queue.put(f"{type(exc).__name__}: {exc}")
+
+
+def test_a_time_out_works_inside_a_daemonic_process():
+    # SB3's SubprocVecEnv and multiprocessing pools run envs in daemonic processes, where
+    # multiprocessing refuses to start children ("daemonic processes are not allowed to have children"):
+    # shape_env's planner call with a time-out must still run there.
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_solve_in_daemon, args=(queue,), daemon=True)
+    proc.start()
+    answer = queue.get(timeout=120)
+    proc.join(timeout=30)
+    assert answer == 16, answer

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import multiprocessing
 import os
 import shutil
 import signal
@@ -24,6 +23,7 @@ import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -430,13 +430,13 @@ def kill_tree(pid: int) -> None:
             os.kill(p, signal.SIGKILL)
 
 
-def _stop(proc: Any) -> None:
-    """Kill a child started by :func:`run_in_child` and everything it started, and reap it."""
-    if proc.is_alive():
-        kill_tree(proc.pid)
-        with contextlib.suppress(OSError):
-            proc.kill()
-    proc.join()
+def _stop(pid: int) -> int:
+    """Kill a child started by :func:`run_in_child` and everything it started; reap it, return its exit code."""
+    kill_tree(pid)
+    with contextlib.suppress(ChildProcessError):
+        _, status = os.waitpid(pid, 0)
+        return os.waitstatus_to_exitcode(status)
+    return 0
 
 
 def run_in_child(
@@ -448,15 +448,27 @@ def run_in_child(
     the parent kills the child when it has not answered in time (engines that ignore UP's time-out:
     pyperplan, Tamer), and returns ``TIMEOUT``.
 
+    The child is a plain ``os.fork``, not a ``multiprocessing.Process``: multiprocessing refuses to start
+    children from a daemonic process, and gymnasium's and SB3's vector envs and worker pools run
+    environments (hence ``shape_env``'s planner call) in daemonic processes.
+
     Raises:
         PlanningError: the engine failed or its process died without an answer.
     """
     status = status_enum()
-    ctx = multiprocessing.get_context("fork")
-    parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=forked, args=(engine, problem, timeout, child, workdir, seed), daemon=True)
-    proc.start()
-    child.close()
+    read_fd, write_fd = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: never returns into the caller's code
+        code = 1
+        try:
+            os.close(read_fd)
+            forked(engine, problem, timeout, Connection(write_fd, readable=False), workdir, seed)
+            code = 0
+        finally:
+            os._exit(code)
+    os.close(write_fd)
+    parent = Connection(read_fd, writable=False)
+    exitcode = None
     try:
         if not parent.poll(timeout):
             return status.TIMEOUT, [], ""
@@ -465,10 +477,10 @@ def run_in_child(
         except EOFError:
             kind, payload = "died", None
     finally:
-        _stop(proc)
+        exitcode = _stop(pid)
         parent.close()
     if kind == "died":
-        raise PlanningError(f"{engine} stopped without an answer (exit code {proc.exitcode})")
+        raise PlanningError(f"{engine} stopped without an answer (exit code {exitcode})")
     if kind == "error":
         raise PlanningError(f"{engine} failed: {payload}")
     return payload
