@@ -119,6 +119,16 @@ CASES = [
     ("study-seeds-zero", "study doorkey --quick --seeds 0 --out {OUT}"),
     ("study-out-file", "study doorkey --quick --out {FILE}"),
     ("study-unknown", "study no-such-study --out {OUT}"),
+    # sweep
+    ("sweep-unknown-config", "sweep fig33 --grid alpha=0.1 --out {OUT}"),
+    ("sweep-misspelt-field", "sweep fig3 --grid alhpa=0.1 --out {OUT}"),
+    ("sweep-bad-value", "sweep fig3 --grid planning_steps=ten --out {OUT}"),
+    ("sweep-duplicate-value", "sweep fig3 --grid offset=16,16.0 --out {OUT}"),
+    ("sweep-no-grid", "sweep fig3 --out {OUT}"),
+    ("sweep-unknown-shaping", "sweep fig3 --grid alpha=0.1 --shapings plna --out {OUT}"),
+    ("sweep-runs-zero", "sweep fig3 --grid alpha=0.1 --runs 0 --out {OUT}"),
+    ("sweep-out-file", "sweep fig3 --grid alpha=0.1 --out {FILE}"),
+    ("sweep-json-dir", "sweep fig3 --grid alpha=0.1 --runs 1 --episodes 10 --json {DIR} --out {OUT}"),
     # planners (takes no options) and the global parser
     ("planners-extra-argument", "planners --bogus"),
     ("unknown-command", "no-such-command"),
