@@ -138,3 +138,19 @@ class OutputLockedError(PlanshapeError):
 
 class MemoryLimitError(PlanshapeError):
     """A run set would need more memory than the machine has available (the message shows both)."""
+
+
+class ExecutorError(PlanshapeError):
+    """An executor cannot run tasks: e.g. the Ray cluster named by ``--address`` cannot be reached."""
+
+
+class JobsFailedError(PlanshapeError):
+    """Some runs of a run set raised; the others completed and are kept (the message names the failed ones).
+
+    Attributes:
+        failures: ``(job name, exception)`` of each failed run, e.g. ``("fig3/plan/run0", ValueError(...))``.
+    """
+
+    def __init__(self, message: str, failures: list[tuple[str, BaseException]] | None = None) -> None:
+        super().__init__(message)
+        self.failures = list(failures or [])

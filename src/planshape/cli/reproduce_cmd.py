@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import time
 from pathlib import Path
 
+from planshape.cli.executor_args import add_executor_arguments, executor_from_args
 from planshape.cli.types import non_negative_int, output_folder, positive_int
 
 #: ``--quick``: runs and episodes per experiment, over the configs of
@@ -35,7 +37,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="experiments or aliases (fig3, fig7, fig8, paper, variants, level, sensitivity, maps, ...)")
     p.add_argument("--runs", type=positive_int, help="runs per experiment (default 10)")
     p.add_argument("--episodes", type=positive_int, help="episodes per run (default 100000)")
-    p.add_argument("--jobs", type=positive_int, default=None, help="worker processes (default: CPU count)")
+    p.add_argument("--jobs", type=positive_int, default=None,
+                   help="worker processes, or CPUs of a Ray started here (default: CPU count)")
+    add_executor_arguments(p)
     p.add_argument("--out", type=output_folder, help="output folder (default results/reproduce, or results/quick)")
     p.add_argument("--seed", type=non_negative_int, default=None, help="base seed")
     p.add_argument("--planning-steps", type=non_negative_int, default=None,
@@ -67,11 +71,17 @@ def run(args: argparse.Namespace) -> int:
     extra = {} if args.planning_steps is None else {"planning_steps": args.planning_steps}
     configs = select_configs(only, runs=runs, episodes=episodes, **extra)
     seed = DEFAULT_SEED if args.seed is None else args.seed
+    executor = None
+    if args.executor != "local" or args.address is not None:
+        # Checked (and Ray started or joined) before any work; the local default is made by
+        # run_configs, which sizes its pool to the runs left to do.
+        executor = executor_from_args(args, args.jobs)
     t0 = time.perf_counter()
     # One lock over the runs, the plots and the report: a second reproduce into --out fails at once.
-    with lock_output(out), terminate_raises():
+    with lock_output(out), terminate_raises(), executor or contextlib.nullcontext():
         try:
-            stats = run_configs(configs, out, jobs=args.jobs, base_seed=seed, progress=not args.no_progress)
+            stats = run_configs(configs, out, jobs=args.jobs, base_seed=seed, progress=not args.no_progress,
+                                executor=executor)
         except RunInterrupted as exc:
             # The complete runs are kept; the report and plots describe them, as summary.csv does.
             if exc.stats is not None and exc.stats.described:

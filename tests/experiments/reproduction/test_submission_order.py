@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import csv
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
 import numpy as np
 
-from planshape.experiments.reproduction import runner
+from planshape.experiments.executors import LocalExecutor
 from planshape.experiments.reproduction.configs import select_configs
 from planshape.experiments.reproduction.runner import expand, job_cost, run_configs, submission_order
 
@@ -35,22 +34,20 @@ def test_submission_order_is_longest_first_and_stable():
     assert sorted(index[id(j)] for j in order) == list(range(len(jobs)))
 
 
-class RecordingPool(ProcessPoolExecutor):
-    """A real process pool that notes the order of the jobs submitted to it."""
+class RecordingPool(LocalExecutor):
+    """The real local process pool, noting the order of the jobs given to it."""
 
-    submitted: list = []
+    def map_unordered(self, fn, items):
+        items = list(items)
+        self.submitted = [args[0] for args in items]
+        return super().map_unordered(fn, items)
 
-    def submit(self, fn, /, *args, **kwargs):
-        RecordingPool.submitted.append(args[0])
-        return super().submit(fn, *args, **kwargs)
 
-
-def test_pool_gets_the_longest_jobs_first_and_summary_keeps_its_order(tmp_path, monkeypatch):
+def test_pool_gets_the_longest_jobs_first_and_summary_keeps_its_order(tmp_path):
     configs = _configs()
-    monkeypatch.setattr(runner, "ProcessPoolExecutor", RecordingPool)
-    RecordingPool.submitted = []
-    run_configs(configs, tmp_path / "pool", jobs=2, progress=False)
-    sent = RecordingPool.submitted
+    with RecordingPool(2) as pool:
+        run_configs(configs, tmp_path / "pool", progress=False, executor=pool)
+    sent = pool.submitted
     assert [j.fingerprint for j in sent] == [j.fingerprint for j in submission_order(expand(configs))]
     assert sent[0].learner.kind == "dyna_q" and sent[-1].learner.kind == "sarsa"
     # One worker runs the jobs in their own order: the same numbers and the same summary rows.

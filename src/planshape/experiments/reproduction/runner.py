@@ -36,7 +36,6 @@ import threading
 import time
 import warnings
 from collections.abc import Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field, fields, replace
 from functools import cache
 from pathlib import Path
@@ -45,9 +44,17 @@ from typing import Any
 import numpy as np
 
 from planshape.envs import ABSTRACT_PREDICATES, FLAG_REWARD
-from planshape.errors import ConfigurationError, MemoryLimitError, OutputLockedError, OutputPathError, PlanshapeError
+from planshape.errors import (
+    ConfigurationError,
+    JobsFailedError,
+    MemoryLimitError,
+    OutputLockedError,
+    OutputPathError,
+    PlanshapeError,
+)
 from planshape.experiments.compiled.engine import Learner, Shaping, World, run_engine
 from planshape.experiments.compiled.tabulate import world_of
+from planshape.experiments.executors import WORKER_SETUP, Executor, LocalExecutor, available_cpus, parent_gone
 from planshape.experiments.reproduction.configs import (
     LEVEL,
     SHAPING_OPTIONS,
@@ -404,51 +411,43 @@ def _world(map_name: str, max_episode_steps: int) -> World:
     return world_of(map_name, max_episode_steps)
 
 
-#: The reproduce process a pool worker serves (set by :func:`_worker_init`; ``None`` in the parent).
-_PARENT_PID: int | None = None
-
-
-def _parent_gone() -> bool:
-    return _PARENT_PID is not None and os.getppid() != _PARENT_PID
-
-
-def _watch_parent(interval: float) -> None:
-    # Fallback for when PR_SET_PDEATHSIG is not there (not Linux) or did not fire: a worker whose
-    # parent died is re-parented, so its parent pid changes.
-    while True:
-        time.sleep(interval)
-        if _parent_gone():
-            os._exit(1)
-
-
-def _worker_init(parent_pid: int) -> None:
-    """Pool worker set-up: die with the parent, leave interrupts to the parent, drop the folder lock."""
-    global _PARENT_PID
-    _PARENT_PID = parent_pid
-    # The parent handles Ctrl-C and terminates the workers; a worker that raised KeyboardInterrupt
-    # itself would print a traceback and break the pool.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    # A forked worker inherits the lock's descriptor; closing it lets the lock go when the parent dies.
+def _forget_locks() -> None:
+    # A forked pool worker inherits the folder lock's descriptor; closing it lets the lock go when
+    # the parent dies (the worker dies too, but not always first).
     for fd in list(_HELD_LOCKS.values()):
         with contextlib.suppress(OSError):
             os.close(fd[0])
     _HELD_LOCKS.clear()
-    if sys.platform.startswith("linux"):
-        try:
-            import ctypes
-
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
-        except (OSError, AttributeError):  # pragma: no cover - no prctl: the watcher thread remains
-            pass
-    if _parent_gone():  # the parent died before prctl took effect
-        os._exit(1)
-    threading.Thread(target=_watch_parent, args=(0.5,), daemon=True, name="planshape-parent-watch").start()
 
 
-def run_job(job: Job, out: Path) -> dict[str, Any]:
-    """Run one job and write its files; returns its summary row."""
+WORKER_SETUP.append(_forget_locks)
+
+
+@dataclass
+class RunResult:
+    """What a worker computed for one job (:func:`compute_job`); the driver writes it (:func:`write_run`).
+
+    Attributes:
+        arrays: the arrays of the run's ``.npz``.
+        seconds: the compute time of the run.
+        pid: the process that computed it.
+    """
+
+    arrays: dict[str, np.ndarray]
+    seconds: float
+    pid: int
+
+
+def compute_job(job: Job, shaping: Shaping | None = None) -> RunResult:
+    """Run one job and return its arrays; writes nothing (a worker's part).
+
+    Args:
+        job: the job.
+        shaping: its tables when the job was sent without them (``job.shaping`` is then ``None``;
+            an executor shares the tables of many jobs once, see :meth:`Executor.share`).
+    """
+    if shaping is not None:
+        job = replace(job, shaping=shaping)
     t0 = time.perf_counter()
     world = _world(job.map_name, job.max_episode_steps)
     rng = np.random.default_rng(np.random.SeedSequence(list(job.seed)))
@@ -466,16 +465,31 @@ def run_job(job: Job, out: Path) -> dict[str, Any]:
         arrays["entries"] = res.visits.entries.astype(np.int64)
         arrays["visited_abstract"] = res.visits.visited_abstract
         arrays["visited_states"] = res.visits.visited_states
-    if _parent_gone():  # an orphan writes nothing (the engine holds the GIL, so the watcher may be late)
+    if parent_gone():  # an orphan's result reaches no one (the engine holds the GIL, so the watcher may be late)
         os._exit(1)
+    return RunResult(arrays, seconds, os.getpid())
+
+
+def write_run(job: Job, out: Path, result: RunResult) -> dict[str, Any]:
+    """Write a computed run's files (the driver's part); returns its summary row."""
     path = job.path(out)
-    meta = dict(job.meta, seconds=seconds, total_steps=int(res.steps.sum()), pid=os.getpid())
+    meta = dict(job.meta, seconds=result.seconds, total_steps=int(result.arrays["steps"].sum()), pid=result.pid)
     # The .npz is the completion marker and the .json carries the fingerprint: remove a stale .npz
     # first, so that the new .json is never next to an old run's arrays.
     path.unlink(missing_ok=True)
     write_json_atomic(path.with_suffix(".json"), meta, indent=1)
-    write_atomic(path, lambda f: np.savez(f, **arrays))
-    return summary_row(job, arrays, seconds)
+    write_atomic(path, lambda f: np.savez(f, **result.arrays))
+    return summary_row(job, result.arrays, result.seconds)
+
+
+def run_job(job: Job, out: Path) -> dict[str, Any]:
+    """Run one job in this process and write its files; returns its summary row."""
+    return write_run(job, out, compute_job(job))
+
+
+def job_name(job: Job) -> str:
+    """``config/shaping/run<r>``: how a job is named in messages (its files' path under ``runs/``)."""
+    return f"{job.config}/{job.shaping_name}/run{job.run}"
 
 
 def summary_row(job: Job, arrays: dict[str, np.ndarray], seconds: float | None = None) -> dict[str, Any]:
@@ -668,22 +682,6 @@ def terminate_raises() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _abort_pool(pool: ProcessPoolExecutor) -> None:
-    """Cancel pending jobs and stop the workers now (running jobs are lost, complete ones kept)."""
-    procs = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in procs:
-        with contextlib.suppress(Exception):
-            proc.terminate()
-    deadline = time.monotonic() + 2.0
-    for proc in procs:
-        with contextlib.suppress(Exception):
-            proc.join(max(0.0, deadline - time.monotonic()))
-            if proc.is_alive():
-                proc.kill()
-                proc.join(1.0)
-
-
 # --------------------------------------------------------------------------------------------
 # Workers and memory
 # --------------------------------------------------------------------------------------------
@@ -691,14 +689,6 @@ def _abort_pool(pool: ProcessPoolExecutor) -> None:
 #: Bytes per episode a run holds at its peak: the engine's epsilons, env and shaped returns, flags
 #: and steps (36 B) and the stored copies (13 B), rounded up.
 BYTES_PER_EPISODE = 64
-
-
-def available_cpus() -> int:
-    """CPUs this process may run on (its affinity mask where the OS has one)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):
-        return max(1, os.cpu_count() or 1)
 
 
 def available_memory() -> int | None:
@@ -952,26 +942,34 @@ def run_configs(
     jobs: int | None = None,
     base_seed: int = DEFAULT_SEED,
     progress: bool = True,
+    executor: Executor | None = None,
 ) -> RunStats:
     """Run every job of ``configs`` (skipping complete ones) and write config.json and summary.csv.
 
     The folder is locked for the call (:func:`lock_output`). Before anything runs, the memory the
     concurrent runs need is estimated and the call refused when it exceeds what is available.
-    On SIGINT or SIGTERM, pending jobs are cancelled, the workers terminated, summary.csv and
-    config.json written from the complete runs on disk, and :class:`RunInterrupted` raised.
+    The workers compute; this process writes every run file (the same files whichever executor
+    ran the job). A job that raises is reported on stderr with its name and the others go on;
+    :class:`~planshape.errors.JobsFailedError` then names them all. On SIGINT or SIGTERM, pending
+    jobs are cancelled, the workers stopped, summary.csv and config.json written from the complete
+    runs on disk, and :class:`RunInterrupted` raised.
 
     Args:
         configs: the experiments.
         out: output folder.
-        jobs: worker processes (default: the CPUs available), capped at the CPUs available and
-            at the runs to do; 1 runs in this process.
+        jobs: worker processes of the local executor (default: the CPUs available), capped at the
+            CPUs available and at the runs to do; 1 runs in this process. Ignored with ``executor``.
         base_seed: the seed all run seeds derive from.
         progress: show a tqdm progress bar.
+        executor: where the jobs run (default: a :class:`~planshape.experiments.executors.LocalExecutor`
+            of ``jobs`` processes, closed at the end); one passed in is left open for the caller,
+            unless an interrupt aborted it.
 
     Raises:
         ConfigurationError: no configs, or ``jobs`` is not a positive integer.
         MemoryLimitError: the runs would not fit in memory.
         OutputLockedError: another process is writing into ``out``.
+        JobsFailedError: some jobs raised (the others are complete and described).
         RunInterrupted: SIGINT or SIGTERM.
     """
     if not configs:
@@ -980,10 +978,11 @@ def run_configs(
         raise ConfigurationError(f"jobs must be a positive integer, got {jobs!r}")
     requested = int(jobs) if jobs is not None else available_cpus()
     n_runs = sum(len(c.shapings) * c.runs for c in configs)
-    check_memory(configs, min(requested, available_cpus(), n_runs))
+    concurrent = executor.local_workers if executor is not None else requested
+    check_memory(configs, min(concurrent, available_cpus(), n_runs))
     out = Path(out)
     with lock_output(out), terminate_raises():
-        return _run_locked(configs, out, requested, base_seed, progress)
+        return _run_locked(configs, out, requested, base_seed, progress, executor)
 
 
 def job_cost(job: Job) -> float:
@@ -1001,7 +1000,7 @@ def submission_order(jobs: list[Job]) -> list[Job]:
 
 
 def _run_locked(configs: list[ExperimentConfig], out: Path, requested: int, base_seed: int,
-                progress: bool) -> RunStats:
+                progress: bool, executor: Executor | None) -> RunStats:
     t0 = time.perf_counter()
     _remove_stale_temporaries(out)
     all_jobs = expand(configs, base_seed)
@@ -1010,8 +1009,12 @@ def _run_locked(configs: list[ExperimentConfig], out: Path, requested: int, base
     # leaves no run of other settings where the report reads this config's runs.
     for job in todo:
         job.path(out).unlink(missing_ok=True)
-    workers = max(1, min(requested, available_cpus(), len(todo)))
-    bar = _bar(len(all_jobs), len(all_jobs) - len(todo), progress)
+    own = executor is None
+    if executor is None:
+        executor = LocalExecutor(max(1, min(requested, available_cpus(), len(todo))))
+    workers = max(1, min(executor.workers, len(todo)))
+    bar = _bar(len(all_jobs), len(all_jobs) - len(todo), progress, f"reproduce ({executor.name}, {workers} workers)")
+    failures: list[tuple[str, BaseException]] = []
 
     def finish() -> RunStats:
         described, rows = describe_out(out, configs, base_seed, all_jobs)
@@ -1020,7 +1023,7 @@ def _run_locked(configs: list[ExperimentConfig], out: Path, requested: int, base
         names = {c.name for c in configs}
         return RunStats(
             jobs=len(all_jobs),
-            ran=len(todo),
+            ran=len(todo) - len(failures),
             skipped=len(all_jobs) - len(todo),
             seconds=time.perf_counter() - t0,
             total_steps=int(sum(r["total_steps"] for r in rows if r["config"] in names)),
@@ -1030,42 +1033,70 @@ def _run_locked(configs: list[ExperimentConfig], out: Path, requested: int, base
         )
 
     try:
-        if workers == 1:
-            for job in todo:
-                run_job(job, out)
-                bar.update(1)
-        else:
-            # Longest jobs first so the pool does not end on a straggler; results do not depend on
-            # the order (each job has its own seed) and the summary keeps the jobs' own order.
-            todo = submission_order(todo)
-            pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(os.getpid(),))
-            try:
-                pending = {pool.submit(run_job, job, out) for job in todo}
-                while pending:
-                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for f in done:
-                        f.result()
-                        bar.update(1)
-            except BaseException:
-                _abort_pool(pool)
-                raise
-            pool.shutdown(wait=True)
+        # Longest jobs first so the workers do not end on a straggler; results do not depend on
+        # the order (each job has its own seed) and the summary keeps the jobs' own order.
+        order = submission_order(todo)
+        # The tables of a config's shaping are one object shared by its runs: sent once, not per job.
+        handles: dict[int, Any] = {}
+        items = []
+        for job in order:
+            if job.shaping is not None and id(job.shaping) not in handles:
+                handles[id(job.shaping)] = executor.share(job.shaping)
+            shared = handles[id(job.shaping)] if job.shaping is not None else None
+            items.append((replace(job, shaping=None), shared))
+        for i, result in executor.map_unordered(compute_job, items):
+            job = order[i]
+            if isinstance(result, BaseException):
+                failures.append((job_name(job), result))
+                _report_failure(bar, job, result)
+            else:
+                write_run(job, out, result)
+            bar.update(1)
     except KeyboardInterrupt as exc:
+        executor.abort()
         bar.close()
         signum = exc.signum if isinstance(exc, RunInterrupted) else int(signal.SIGINT)
         # Further signals must not cut the summary short; it is written from what is on disk.
         with _signals_ignored():
+            if own:
+                executor.close()
             stats = finish()
         stats.ran = sum(1 for j in todo if _complete(j, out) is not None)
         raise RunInterrupted(signum, stats) from None
     except BaseException:
+        executor.abort()
         bar.close()
         with _signals_ignored():
+            if own:
+                executor.close()
             finish()
         raise
     bar.close()
+    if own:
+        executor.close()
     stats = finish()
+    if failures:
+        raise JobsFailedError(_failures_message(failures, len(todo)), failures)
     return stats
+
+
+def _report_failure(bar: Any, job: Job, exc: BaseException) -> None:
+    text = f"planshape: run {job_name(job)} failed: {type(exc).__name__}: {' '.join(str(exc).split())[:300]}"
+    write = getattr(bar, "write", None)
+    if write is not None:  # above the bar, which would otherwise overwrite the line
+        write(text, file=sys.stderr)
+    else:
+        print(text, file=sys.stderr)
+
+
+def _failures_message(failures: list[tuple[str, BaseException]], ran: int) -> str:
+    shown = "; ".join(f"{name} ({type(exc).__name__}: {' '.join(str(exc).split())[:120]})"
+                      for name, exc in failures[:10])
+    more = f"; and {len(failures) - 10} more" if len(failures) > 10 else ""
+    return (
+        f"{len(failures)} of {ran} runs failed: {shown}{more}; the other runs are complete and kept; "
+        "fix the cause and run the same command again to redo only the failed runs"
+    )
 
 
 @contextlib.contextmanager
@@ -1089,14 +1120,14 @@ class _NoBar:
         pass
 
 
-def _bar(total: int, initial: int, enabled: bool) -> Any:
+def _bar(total: int, initial: int, enabled: bool, desc: str = "reproduce") -> Any:
     if not enabled:
         return _NoBar()
     try:
         from tqdm import tqdm
     except ImportError:  # pragma: no cover - tqdm is a dependency, but a bar is not essential
         return _NoBar()
-    return tqdm(total=total, initial=initial, unit="run", desc="reproduce", file=sys.stderr)
+    return tqdm(total=total, initial=initial, unit="run", desc=desc, file=sys.stderr)
 
 
 __all__ = [
@@ -1104,14 +1135,17 @@ __all__ = [
     "DEFAULT_SEED",
     "Job",
     "RunInterrupted",
+    "RunResult",
     "RunStats",
     "available_cpus",
     "available_memory",
     "check_memory",
+    "compute_job",
     "describe_out",
     "expand",
     "capped_episodes",
     "job_fingerprint",
+    "job_name",
     "learner_of",
     "load_run",
     "lock_output",
@@ -1125,4 +1159,5 @@ __all__ = [
     "start_abstract_id",
     "terminate_raises",
     "versions",
+    "write_run",
 ]
