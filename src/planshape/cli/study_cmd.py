@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import shlex
 import sys
 from pathlib import Path
 
+from planshape.cli.executor_args import add_executor_arguments, executor_from_args
 from planshape.cli.types import path_arg, positive_int
 from planshape.errors import ConfigurationError
 
@@ -30,7 +32,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="folder of the run files (default results/studies/NAME, or NAME-quick with --quick)")
     p.add_argument("--quick", action="store_true", help="a tiny budget, to try the command (seconds)")
     p.add_argument("--seeds", type=positive_int, default=None, help="seeds per condition (default: the study's)")
-    p.add_argument("--jobs", type=positive_int, default=1, help="worker processes (default 1)")
+    p.add_argument("--jobs", type=positive_int, default=None,
+                   help="worker processes, or CPUs of a Ray started here (default 1)")
+    add_executor_arguments(p)
     p.add_argument(
         "--publish",
         action="store_true",
@@ -51,8 +55,9 @@ def run(args: argparse.Namespace) -> int:
     study = get_study(args.name)  # an unknown name is an error listing the names
     if args.seeds is not None and args.seeds < 1:
         raise ConfigurationError(f"--seeds must be at least 1, got {args.seeds}")
-    if args.jobs < 1:
+    if args.jobs is not None and args.jobs < 1:
         raise ConfigurationError(f"--jobs must be at least 1, got {args.jobs}")
+    jobs = args.jobs or 1
     out = Path(args.out or f"results/studies/{study.name}{'-quick' if args.quick else ''}")
     page_dir = None
     if args.publish:
@@ -66,9 +71,14 @@ def run(args: argparse.Namespace) -> int:
     if command is None:
         parts = ["planshape study", study.name] + (["--quick"] if args.quick else [])
         parts += [f"--seeds {args.seeds}"] if args.seeds else []
-        parts += [f"--jobs {args.jobs}"] + (["--publish"] if args.publish else [])
+        parts += [f"--jobs {jobs}"] + (["--publish"] if args.publish else [])
         command = " ".join(parts)
-    res = run_study(study.name, out, quick=args.quick, seeds=args.seeds, jobs=args.jobs,
-                    progress=not args.no_progress, page_dir=page_dir, command=command)
+    executor = None
+    if args.executor != "local" or args.address is not None:
+        # Without --jobs, a Ray started here gets the CPUs available (the local default is 1 process).
+        executor = executor_from_args(args, args.jobs)
+    with executor or contextlib.nullcontext():
+        res = run_study(study.name, out, quick=args.quick, seeds=args.seeds, jobs=jobs,
+                        progress=not args.no_progress, page_dir=page_dir, command=command, executor=executor)
     print(f"{res.jobs} runs ({res.ran} run, {res.skipped} reused), {res.seconds:.1f} s; page: {res.page}")
     return 0

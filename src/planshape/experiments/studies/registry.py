@@ -1,8 +1,8 @@
 """The published studies: a registry, and a resumable runner shared by all of them.
 
 A study is a set of jobs, one per (condition, seed), and a report. :func:`run_study` runs the
-jobs that are not complete yet, one process each when ``jobs > 1``, then writes the study's
-page and plots. Layout of ``out``::
+jobs that are not complete yet on an executor (a local pool of ``jobs`` processes, or Ray), then
+writes the study's page and plots; the workers compute, this process writes every run file. Layout of ``out``::
 
     runs/<condition>/seed<k>.npz    the run's arrays (study-specific, e.g. episode returns)
     runs/<condition>/seed<k>.json   its config, seed, fingerprint and timing
@@ -21,14 +21,14 @@ import json
 import os
 import platform
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
 import numpy as np
 
-from planshape.errors import ConfigurationError
+from planshape.errors import ConfigurationError, JobsFailedError
+from planshape.experiments.executors import Executor, LocalExecutor
 from planshape.experiments.reproduction.runner import _bar, load_run, versions
 from planshape.experiments.studies.base import Study, StudyJob
 from planshape.experiments.studies.doorkey import DOORKEY, UNLOCKPICKUP
@@ -95,11 +95,16 @@ def _complete(job: StudyJob, out: Path) -> dict[str, np.ndarray] | None:
     return load_run(path)
 
 
-def _run_one(study_name: str, job: StudyJob, out: Path) -> tuple[StudyJob, dict[str, np.ndarray], float]:
+def _compute_one(study_name: str, job: StudyJob) -> tuple[dict[str, np.ndarray], float, int]:
+    # A worker's part: compute, write nothing.
     study = get_study(study_name)
     t0 = time.perf_counter()
     arrays = study.run(job)
-    seconds = time.perf_counter() - t0
+    return arrays, time.perf_counter() - t0, os.getpid()
+
+
+def _write_one(job: StudyJob, out: Path, arrays: dict[str, np.ndarray], seconds: float, pid: int) -> None:
+    # The driver's part: the JSON first, then the .npz (the completion marker).
     path = job.path(out)
     meta = {
         "study": job.study,
@@ -108,11 +113,10 @@ def _run_one(study_name: str, job: StudyJob, out: Path) -> tuple[StudyJob, dict[
         "config": job.config,
         "fingerprint": job.fingerprint,
         "seconds": round(seconds, 3),
-        "pid": os.getpid(),
+        "pid": pid,
     }
     write_json_atomic(path.with_suffix(".json"), meta, indent=1)
     write_atomic(path, lambda f: np.savez(f, **arrays))
-    return job, arrays, seconds
 
 
 @dataclass
@@ -144,6 +148,7 @@ def run_study(
     progress: bool = True,
     page_dir: str | Path | None = None,
     command: str | None = None,
+    executor: Executor | None = None,
 ) -> StudyResult:
     """Run a study's missing runs, then write its page and plots.
 
@@ -156,6 +161,11 @@ def run_study(
         progress: show a tqdm progress bar.
         page_dir: where ``<name>.md`` and ``img/`` go (default ``out``).
         command: the command line to state on the page.
+        executor: where the runs are computed (default: a local pool of ``jobs`` processes); one
+            passed in is left open for the caller.
+
+    Raises:
+        JobsFailedError: some runs raised (the others are written; the page is not).
     """
     study = get_study(name)
     if seeds is not None and (isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1):
@@ -181,25 +191,35 @@ def run_study(
     bar = _bar(len(all_jobs), len(all_jobs) - len(todo), progress)
     if hasattr(bar, "set_description"):
         bar.set_description(f"study {name}")
+    own = executor is None
+    if executor is None:
+        executor = LocalExecutor(max(1, min(jobs, len(todo))))
+    failures: list[tuple[str, BaseException]] = []
     try:
-        if jobs == 1 or len(todo) <= 1:
-            for job in todo:
-                _, arrays, s = _run_one(name, job, out)
+        for i, result in executor.map_unordered(_compute_one, [(name, job) for job in todo]):
+            job = todo[i]
+            if isinstance(result, BaseException):
+                failures.append((f"{job.condition}/seed{job.seed}", result))
+            else:
+                arrays, s, pid = result
+                _write_one(job, out, arrays, s, pid)
                 results[(job.condition, job.seed)] = arrays
                 seconds[(job.condition, job.seed)] = s
-                bar.update(1)
-        else:
-            with ProcessPoolExecutor(max_workers=min(jobs, len(todo))) as pool:
-                pending = {pool.submit(_run_one, name, job, out) for job in todo}
-                while pending:
-                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for f in done:
-                        job, arrays, s = f.result()
-                        results[(job.condition, job.seed)] = arrays
-                        seconds[(job.condition, job.seed)] = s
-                        bar.update(1)
+            bar.update(1)
+    except BaseException:
+        executor.abort()
+        raise
     finally:
         bar.close()
+        if own:
+            executor.close()
+    if failures:
+        shown = "; ".join(f"{n} ({type(e).__name__}: {' '.join(str(e).split())[:120]})" for n, e in failures[:10])
+        raise JobsFailedError(
+            f"{len(failures)} of {len(todo)} runs of study {name} failed: {shown}; the other runs are kept; fix the "
+            "cause and run the same command again to redo only the failed runs",
+            failures,
+        )
     run_seconds = _run_seconds(all_jobs, out)
     context = {
         "command": command or f"planshape study {name}",
