@@ -249,6 +249,10 @@ def grid_points(
     return points
 
 
+def _n(k: int, what: str) -> str:
+    return f"{k:,} {what}" + ("" if k == 1 else "s")
+
+
 def count_runs(points: Sequence[SweepPoint]) -> int:
     """Runs of all points."""
     return sum(len(p.config.shapings) * p.config.runs for p in points)
@@ -258,8 +262,8 @@ def describe(base: ExperimentConfig, grid: Mapping[str, Sequence[Any]], points: 
     """One line: the grid's size and its runs, e.g. ``fig3: 3 x 2 = 6 points x 2 shapings x 10 runs = 120 runs``."""
     sizes = " x ".join(str(len(v)) for v in grid.values())
     c = points[0].config
-    return (f"sweep {base.name}: {sizes} = {len(points)} points x {len(c.shapings)} shapings x {c.runs} runs = "
-            f"{count_runs(points):,} runs of {c.episodes:,} episodes")
+    return (f"sweep {base.name}: {sizes} = {_n(len(points), 'point')} x {_n(len(c.shapings), 'shaping')} x "
+            f"{_n(c.runs, 'run')} = {_n(count_runs(points), 'run')} of {c.episodes:,} episodes")
 
 
 # --------------------------------------------------------------------------------------------
@@ -319,7 +323,8 @@ def _markdown(base: ExperimentConfig, grid: Mapping[str, Sequence[Any]], points:
         lines += ["```", str(settings["command"]), "```", ""]
     lines += [
         f"Base config `{base.name}` ({base.figure}; pair {base.pair}, {base.learner}); "
-        f"{len(points)} points x {len(c.shapings)} shapings ({', '.join(c.shapings)}), {c.runs} runs x "
+        f"{_n(len(points), 'point')} x {_n(len(c.shapings), 'shaping')} ({', '.join(c.shapings)}), "
+        f"{_n(c.runs, 'run')} x "
         f"{c.episodes:,} episodes each, base seed {settings.get('base_seed')}.",
         "",
         "Grid: " + "; ".join(f"`{k}` = {', '.join(format_value(v) for v in vals)}" for k, vals in grid.items()) + ".",
