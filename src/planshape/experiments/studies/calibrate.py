@@ -6,6 +6,15 @@ no-shaping Dyna-Q on the correct world for several ``n`` and reports the final m
 (mean over runs of the last-1000-episodes mean), so the ``n`` closest to 5.4 can be chosen.
 
 Run it with ``python -m planshape.experiments.studies.calibrate [--jobs 2] [--runs 10] [--episodes 100000]``.
+
+The way to do this now is a sweep of the reproduction's ``fig7`` config, whose runs are stored,
+fingerprinted and resumable like the reproduction's and whose table has 95 % intervals
+(:mod:`planshape.experiments.sweep`)::
+
+    planshape sweep fig7 --grid planning_steps=5,10,20 --shapings none
+
+This module stays for its table and its own seeds (``SeedSequence([seed, n, run])``, not the
+reproduction's), so its numbers are not the sweep's run for run.
 """
 
 from __future__ import annotations
