@@ -128,6 +128,7 @@ CASES = [
     ("sweep-unknown-shaping", "sweep fig3 --grid alpha=0.1 --shapings plna --out {OUT}"),
     ("sweep-runs-zero", "sweep fig3 --grid alpha=0.1 --runs 0 --out {OUT}"),
     ("sweep-out-file", "sweep fig3 --grid alpha=0.1 --out {FILE}"),
+    ("sweep-address-without-ray", "sweep fig3 --grid alpha=0.1 --address 127.0.0.1:6379 --out {OUT}"),
     ("sweep-json-dir", "sweep fig3 --grid alpha=0.1 --runs 1 --episodes 10 --json {DIR} --out {OUT}"),
     # planners (takes no options) and the global parser
     ("planners-extra-argument", "planners --bogus"),

@@ -209,3 +209,17 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "30,000 runs, more than 10,000" in err and "--yes" in err
     assert not (tmp_path / "y").exists()
+
+
+def test_ray_executor_gives_the_local_files(swept, tmp_path, capsys):
+    pytest.importorskip("ray")
+    out = tmp_path / "ray"
+    # One point of the local sweep, on a Ray started here with one CPU.
+    args = ["sweep", "fig3", "--grid", "alpha=0.1", "--grid", "offset=16", "--shapings", "plan", "--runs", "2",
+            "--episodes", "200", "--no-progress", "--executor", "ray", "--jobs", "1", "--out", str(out)]
+    assert main(args) == 0
+    assert "2 runs (2 run, 0 already complete)" in capsys.readouterr().out
+    for r in (0, 1):
+        rel = Path("runs") / "fig3@alpha=0.1,offset=16" / "plan" / f"run{r}.npz"
+        assert (out / rel).read_bytes() == (swept / rel).read_bytes()
+    assert json.loads((out / "sweep.json").read_text())["settings"]["executor"] == "ray"

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import shlex
 import sys
 from pathlib import Path
 
+from planshape.cli.executor_args import add_executor_arguments, executor_from_args
 from planshape.cli.types import non_negative_int, output_folder, path_arg, positive_int
 
 
@@ -27,7 +29,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--runs", type=positive_int, help="runs per point and shaping (default: the config's)")
     p.add_argument("--episodes", type=positive_int, help="episodes per run (default: the config's)")
     p.add_argument("--out", type=output_folder, help="output folder (default results/sweep/CONFIG)")
-    p.add_argument("--jobs", type=positive_int, default=None, help="worker processes (default: CPU count)")
+    p.add_argument("--jobs", type=positive_int, default=None,
+                   help="worker processes, or CPUs of a Ray started here (default: CPU count)")
+    add_executor_arguments(p)
     p.add_argument("--seed", type=non_negative_int, default=None, help="base seed")
     p.add_argument("--yes", action="store_true", help="run a sweep of more than 10,000 runs")
     p.add_argument("--json", type=path_arg, metavar="OUT", help="also write the rows and settings here (atomically)")
@@ -75,10 +79,18 @@ def run(args: argparse.Namespace) -> int:
         parts += [f"--seed={args.seed}"] if args.seed is not None else []
         argv = parts
     settings = {"command": _command(argv), "out": str(out), "runs": points[0].config.runs,
-                "episodes": points[0].config.episodes, "shapings": list(points[0].config.shapings)}
+                "episodes": points[0].config.episodes, "shapings": list(points[0].config.shapings),
+                "executor": args.executor, "address": args.address}
+    executor = None
+    if args.executor != "local" or args.address is not None:
+        # Checked (and Ray started or joined) before any work, as in `planshape reproduce`; the
+        # local default is made by run_configs, which sizes its pool to the runs left to do.
+        executor = executor_from_args(args, args.jobs)
     try:
-        res = run_sweep(base, grid, out, shapings=args.shapings, runs=args.runs, episodes=args.episodes,
-                        jobs=args.jobs, base_seed=seed, progress=not args.no_progress, settings=settings)
+        with executor or contextlib.nullcontext():
+            res = run_sweep(base, grid, out, shapings=args.shapings, runs=args.runs, episodes=args.episodes,
+                            jobs=args.jobs, base_seed=seed, progress=not args.no_progress, settings=settings,
+                            run_kwargs={"executor": executor})
     except RunInterrupted as exc:
         done = exc.stats.complete if exc.stats is not None else 0
         print(f"planshape sweep: interrupted ({exc}); {done} complete runs kept in {out}, run the same command "
