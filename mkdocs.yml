@@ -24,6 +24,7 @@ nav:
       - Using planshape with Stable-Baselines3: sb3.md
       - Reproducing the paper: reproduction.md
       - Reproduction report: reproduction/report.md
+      - Scaling out (Ray): scaling-out.md
       - What planshape guarantees: guarantees.md
   - Studies:
       - Overview: studies/index.md
