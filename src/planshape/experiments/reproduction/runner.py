@@ -11,6 +11,10 @@ Layout of ``out``::
     runs/<config>/<shaping>/run<r>.json  the job's config, seed, fingerprint and timing
     .lock                             held (``fcntl.flock``) while a process writes here
 
+The jobs run on an executor (:mod:`planshape.experiments.executors`: a local process pool or a
+Ray cluster); the workers only compute, and this process, the driver, writes every file, so the
+files are the same whichever executor computed them.
+
 Each file is written to a temporary file and renamed into place (``os.replace``). A run is
 complete when its ``.json`` loads and holds the job's fingerprint (a hash of everything that
 determines its numbers, :func:`job_fingerprint`) and its ``.npz`` loads with the job's episodes
