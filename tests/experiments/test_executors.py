@@ -239,3 +239,15 @@ def test_address_needs_the_ray_executor(tmp_path, capsys):
     assert "'10.0.0.1:6379'" in err and "--executor ray" in err
     with pytest.raises(ConfigurationError, match="'nowhere'"):
         RayExecutor(address="nowhere")
+
+
+def test_an_unreachable_cluster_is_an_error_at_once(tmp_path, capsys):
+    pytest.importorskip("ray")
+    port = _free_port()  # nothing listens there
+    t0 = time.monotonic()
+    rc = main(["reproduce", *SMALL, "--executor", "ray", "--address", f"127.0.0.1:{port}",
+               "--out", str(tmp_path / "o")])
+    assert rc == 1 and time.monotonic() - t0 < 10
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"'127.0.0.1:{port}'" in err[0] and "ray start --head" in err[0], err
+    assert not (tmp_path / "o").exists()

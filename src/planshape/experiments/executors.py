@@ -24,6 +24,7 @@ import logging
 import os
 import re
 import signal
+import socket
 import sys
 import threading
 import time
@@ -208,7 +209,7 @@ class LocalExecutor(Executor):
 
     @property
     def workers(self) -> int:
-        """Processes a map may use (the last map's count once it has run; see :attr:`used`)."""
+        """Processes a map may use (at most; see :attr:`used` for what the last one used)."""
         return self._workers
 
     @property
@@ -277,6 +278,25 @@ def check_address(address: str) -> str:
     return address
 
 
+#: Seconds to wait for a cluster's port to accept a connection before joining it.
+CONNECT_TIMEOUT = 5.0
+
+
+def _check_reachable(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    # ray.init retries an unreachable cluster for minutes; a plain TCP connect says so in seconds.
+    if address == "auto":
+        return
+    host, port = address.removeprefix("ray://").rsplit(":", 1)
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise ExecutorError(
+            f"cannot reach the Ray cluster at {address!r}: {exc.strerror or exc}; start it there with "
+            "`ray start --head`, check --address (HOST:PORT as `ray start` prints it), or use --executor local"
+        ) from None
+
+
 def _import_ray() -> Any:
     try:
         import ray
@@ -311,7 +331,8 @@ class RayExecutor(Executor):
     Raises:
         MissingDependencyError: Ray is not installed.
         ConfigurationError: a bad address, or ``num_cpus`` with an address.
-        ExecutorError: the cluster cannot be reached.
+        ExecutorError: the cluster cannot be reached (its port does not answer in
+            :data:`CONNECT_TIMEOUT` seconds, or Ray cannot join it).
     """
 
     name = "ray"
@@ -339,7 +360,9 @@ class RayExecutor(Executor):
                 "log_to_driver": False,
                 "logging_level": logging.WARNING,
             }
-            if address is None:
+            if address is not None:
+                _check_reachable(address)
+            else:
                 # Ray would otherwise ask, and report usage, on a machine that only runs a local pool.
                 os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
                 kwargs["num_cpus"] = num_cpus or available_cpus()
