@@ -146,14 +146,17 @@ def reference(tmp_path_factory):
 
 
 def test_ray_writes_the_same_files_as_the_local_pool(cluster, tmp_path):
+    # The criterion: reproduce --quick on a cluster gives the local run's files and report.
+    quick = ["reproduce", "--quick", "--no-progress"]
     local, ray_out = tmp_path / "local", tmp_path / "ray"
-    assert main(["reproduce", *SMALL, "--jobs", "2", "--out", str(local)]) == 0
-    assert main(["reproduce", *SMALL, "--executor", "ray", "--address", cluster["address"], "--out", str(ray_out)]) == 0
+    assert main([*quick, "--jobs", "2", "--out", str(local)]) == 0
+    assert main([*quick, "--executor", "ray", "--address", cluster["address"], "--out", str(ray_out)]) == 0
     npz = _hashes(local)
-    assert len(npz) == 20 and _hashes(ray_out) == npz  # every .npz byte for byte
+    assert len(npz) == 297 and _hashes(ray_out) == npz  # every .npz byte for byte
     assert _meta(ray_out) == _meta(local)
-    assert _rows(ray_out) == _rows(local) and len(_rows(local)) == 20
+    assert _rows(ray_out) == _rows(local) and len(_rows(local)) == 297
     assert _run_files(ray_out) == _run_files(local)  # no temporaries, nothing extra
+    assert (ray_out / "report.md").read_bytes() == (local / "report.md").read_bytes()
 
 
 def test_a_killed_worker_is_retried_and_every_run_written_once(cluster, reference, tmp_path):
@@ -194,6 +197,37 @@ def test_a_failed_job_is_named_and_the_others_complete(cluster, reference, tmp_p
     # Resuming redoes only that run.
     stats = run_configs(FAULT, tmp_path, jobs=1, progress=False)
     assert stats.ran == 1 and _hashes(tmp_path) == ref
+
+
+CLI = [sys.executable, "-c", "import sys; from planshape.cli.main import main; sys.exit(main(sys.argv[1:]))"]
+
+
+def test_the_driver_killed_with_sigkill_resumes_like_the_local_executor(cluster, tmp_path):
+    # The driver is the only writer: killed hard mid-run it leaves complete runs and no half file, and
+    # the same command into the same folder finishes the rest with the local pool's bytes.
+    args = ["reproduce", "--only", "fig7", "--runs", "4", "--episodes", "3000", "--no-progress"]
+    local, out = tmp_path / "local", tmp_path / "ray"
+    assert main([*args, "--jobs", "2", "--out", str(local)]) == 0
+    ray_args = [*args, "--executor", "ray", "--address", cluster["address"], "--out", str(out)]
+    driver = subprocess.Popen([*CLI, *ray_args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        while not (out / "runs").is_dir() or not any((out / "runs").rglob("run*.npz")):
+            assert driver.poll() is None, "the driver ended before any run was written"
+            assert time.monotonic() < deadline, "no run was written in 120 s"
+            time.sleep(0.01)
+        driver.kill()
+        driver.wait(30)
+    finally:
+        if driver.poll() is None:
+            driver.kill()
+    written = _hashes(out)
+    assert 1 <= len(written) < 20, len(written)  # killed mid-run
+    assert all(_hashes(local)[f] == h for f, h in written.items())
+    assert main(ray_args) == 0
+    assert _hashes(out) == _hashes(local)
+    assert _meta(out) == _meta(local) and _rows(out) == _rows(local)
+    assert _run_files(out) == _run_files(local)  # the killed driver's temporaries are gone
 
 
 def _fail_on_odd(k: int) -> int:
