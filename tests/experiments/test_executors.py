@@ -285,3 +285,29 @@ def test_an_unreachable_cluster_is_an_error_at_once(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"'127.0.0.1:{port}'" in err[0] and "ray start --head" in err[0], err
     assert not (tmp_path / "o").exists()
+
+
+def test_compare_trains_on_ray_with_the_same_numbers(cluster, tmp_path):
+    from paths import FLAGS_DOMAIN, FLAGS_PROBLEM
+
+    base = ["compare", str(FLAGS_DOMAIN), str(FLAGS_PROBLEM), "--planners", "fast-downward-opt,bfs", "--env", "correct",
+            "--runs", "2", "--episodes", "300", "--learner", "sarsa", "dyna-q", "--no-progress"]
+    assert main([*base, "--json", str(tmp_path / "local.json")]) == 0
+    on_ray = ["--executor", "ray", "--address", cluster["address"]]
+    assert main([*base, *on_ray, "--json", str(tmp_path / "ray.json")]) == 0
+
+    def learning(name):
+        rows = json.loads((tmp_path / name).read_text())["rows"]
+        return {r["backend"]: r["learning"] for r in rows}
+
+    local = learning("local.json")
+    assert set(local) == {"fast-downward-opt", "bfs"} and all(len(v) == 2 for v in local.values()), local
+    assert learning("ray.json") == local
+
+
+def test_compare_needs_env_for_an_executor(capsys):
+    from paths import FLAGS_DOMAIN, FLAGS_PROBLEM
+
+    with pytest.raises(SystemExit):
+        main(["compare", str(FLAGS_DOMAIN), str(FLAGS_PROBLEM), "--executor", "ray"])
+    assert "without --env there is nothing to run" in capsys.readouterr().err

@@ -7,6 +7,7 @@ import sys
 from typing import Any
 
 from planshape.cli.common import check_outputs, reading
+from planshape.cli.executor_args import add_executor_arguments, executor_from_args
 from planshape.cli.types import non_negative_int, path_arg, positive_int, timeout_seconds
 from planshape.fileio import write_json_atomic
 
@@ -37,7 +38,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--timeout", type=timeout_seconds, default=60.0,
                    help="seconds per planner run (default: %(default)s)")
     p.add_argument("--jobs", type=positive_int, default=1,
-                   help="planner runs at once, each in a worker process (default: %(default)s)")
+                   help="planner runs at once, each in a worker process, and with --env trainings at once "
+                   "(default: %(default)s)")
     p.add_argument("--json", type=path_arg, metavar="OUT", help="also write everything as JSON (atomically)")
     p.add_argument("--summary-only", action="store_true",
                    help="several problems: print the summary and the disagreements, not each problem's table")
@@ -50,6 +52,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--learner", nargs="+", default=["sarsa"], choices=["sarsa", "dyna-q"],
                    help="learner(s) (default: %(default)s)")
     g.add_argument("--seed", type=non_negative_int, default=0, help="seed of the first run (default: %(default)s)")
+    # The trainings, not the planner runs: those stay here, where their times are measured.
+    add_executor_arguments(g)
     p.set_defaults(func=run, compare_parser=p)
 
 
@@ -80,6 +84,9 @@ def run(args: argparse.Namespace) -> int:
         pairs = problems_in(args.domain, args.problems)
         # One problem file keeps the one-task table (and its learning); a folder is a set of problems.
         single = len(args.problems) == 1 and len(pairs) == 1 and not _is_folder(args.problems[0])
+    if args.env is None and (args.executor != "local" or args.address is not None):
+        parser.error(f"--executor {args.executor} runs the trainings of --env; without --env there is nothing to run "
+                     "on it (planner runs stay on this machine, where their times are measured)")
     if not single:
         for option, value in (("--env", args.env), ("--plan-file", args.plan_file)):
             if value is not None:
@@ -129,7 +136,9 @@ def _run_single(args: argparse.Namespace, names: list[str] | None) -> int:
         finish_rows(rows)
     if env:
         add_low_level_cost(rows, env)
-        add_learning(rows, task, env, learners=args.learner, runs=args.runs, episodes=args.episodes, seed=args.seed)
+        with executor_from_args(args, None if args.address is not None else args.jobs) as executor:
+            add_learning(rows, task, env, learners=args.learner, runs=args.runs, episodes=args.episodes,
+                         seed=args.seed, executor=executor)
     out = sys.stdout
     out.write(f"task {task.lifted.domain_name}/{task.name}: {len(rows)} backends, time-out {args.timeout:g} s")
     out.write(f"; learning on {env}, {args.runs} runs x {args.episodes} episodes\n\n" if env else "\n\n")

@@ -43,7 +43,7 @@ from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from planshape.envs import get_pair, load_map
 from planshape.envs.routes import flag_label, flag_order, flag_order_cost
@@ -62,6 +62,9 @@ from planshape.experiments.studies.learning import plan_potential, resolve_env, 
 from planshape.planning import get_backend, load_task, planners, solve
 from planshape.planning.plan import OPTIMAL, Plan
 from planshape.planning.task import Task
+
+if TYPE_CHECKING:  # imported by the caller that builds one; this module does not need it to run
+    from planshape.experiments.executors import Executor
 
 STATUS_UNSOLVABLE = "unsolvable"
 STATUS_NO_PLAN = "no plan found"
@@ -877,14 +880,45 @@ def add_learning(
     runs: int = 10,
     episodes: int = 2000,
     seed: int = 0,
+    executor: Executor | None = None,
 ) -> None:
-    """Train with each row's plan (rows without a plan are skipped) and store the summaries in ``row.learning``."""
+    """Train with each row's plan (rows without a plan are skipped) and store the summaries in ``row.learning``.
+
+    Args:
+        rows: the comparison's rows; each with a plan gets one summary per learner.
+        task: the task the plans solve (for their potentials).
+        env: the pair or env id to train on.
+        learners: ``"sarsa"`` and/or ``"dyna-q"``.
+        runs: runs per (plan, learner), seeds ``seed, seed + 1, ...``.
+        episodes: episodes per run.
+        seed: the first run's seed.
+        executor: where the (plan, learner) trainings run (a local pool or Ray, see
+            :mod:`planshape.experiments.executors`); ``None`` trains here, one after another. The
+            summaries do not depend on it.
+    """
+    cells, items = [], []
     for row in rows:
         if row.plan is None:
             continue
         pot = plan_potential(task, row.plan)
         for learner in learners:
-            row.learning[learner] = train_potential(env, pot, learner=learner, runs=runs, episodes=episodes, seed=seed)
+            cells.append((row, learner))
+            items.append((env, pot, learner, runs, episodes, seed))
+    if executor is None:
+        results = enumerate(_train(*args) for args in items)
+    else:
+        results = executor.map_unordered(_train, items)
+    for i, summary in results:
+        row, learner = cells[i]
+        if isinstance(summary, BaseException):
+            raise PlanshapeError(f"training {learner} with {row.backend}'s plan failed: "
+                                 f"{type(summary).__name__}: {summary}") from summary
+        row.learning[learner] = summary
+
+
+def _train(env: str, pot: Any, learner: str, runs: int, episodes: int, seed: int) -> dict[str, Any]:
+    # Module level: an executor's workers import it by name.
+    return train_potential(env, pot, learner=learner, runs=runs, episodes=episodes, seed=seed)
 
 
 # ----------------------------------------------------------------------------- output
