@@ -38,7 +38,10 @@ def where(tmp_path: Path) -> dict[str, str]:
     shutil.copy(FIG5, fig5)
     bad_cost = tmp_path / "bad-cost.plan"
     bad_cost.write_text(FIG5.read_text() + "\n; cost = abc\n")
+    png_dir = tmp_path / "dir.png"
+    png_dir.mkdir()
     return {
+        "PNG_DIR": str(png_dir),
         "D": str(d), "P": str(p), "DIR": str(folder), "FILE": str(afile), "UNDER_FILE": str(afile / "x.json"),
         # /proc takes no new files (as root too): the read-only case.
         "RO": "/proc/planshape-no-such-folder/x.json", "DEEP": str(deep), "BAD_COST": str(bad_cost),
@@ -130,6 +133,20 @@ CASES = [
     ("sweep-out-file", "sweep fig3 --grid alpha=0.1 --out {FILE}"),
     ("sweep-address-without-ray", "sweep fig3 --grid alpha=0.1 --address 127.0.0.1:6379 --out {OUT}"),
     ("sweep-json-dir", "sweep fig3 --grid alpha=0.1 --runs 1 --episodes 10 --json {DIR} --out {OUT}"),
+    # show
+    ("show-flags-unknown-pair", "show flags --pair no-such-pair --out {OUT}.png"),
+    ("show-flags-unknown-map", "show flags --map no-such-map --out {OUT}.png"),
+    ("show-flags-unknown-flag", "show flags --flags A,Q --out {OUT}.png"),
+    ("show-flags-unknown-potential", "show flags --potential plna --out {OUT}.png"),
+    ("show-flags-not-png", "show flags --out {OUT}.jpg"),
+    ("show-flags-no-out", "show flags"),
+    ("show-flags-out-empty", ["show", "flags", "--out", ""]),
+    ("show-flags-out-under-file", "show flags --out {FILE}/x.png"),
+    ("show-flags-out-readonly", "show flags --out /proc/planshape-no-such-folder/x.png"),
+    ("show-plan-out-dir", "show plan {D} {P} --plan-file {FIG5} --out {DIR}/sub.png/"),
+    ("show-plan-out-is-dir", "show plan {D} {P} --plan-file {FIG5} --out {PNG_DIR}"),
+    ("show-plan-not-png", "show plan {D} {P} --plan-file {FIG5} --out {D}"),
+    ("show-plan-per-row-one", "show plan {D} {P} --plan-file {FIG5} --per-row 1 --out {OUT}.png"),
     # planners (takes no options) and the global parser
     ("planners-extra-argument", "planners --bogus"),
     ("unknown-command", "no-such-command"),

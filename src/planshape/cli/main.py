@@ -22,7 +22,7 @@ from planshape.errors import PlanshapeError
 
 # Each command lives in its own module; imported lazily so `planshape plan` does not load numba.
 _COMMANDS = ["plan_cmd", "planners_cmd", "reproduce_cmd", "bench_cmd", "compare_cmd", "scale_cmd", "generate_cmd",
-             "study_cmd", "sweep_cmd"]
+             "study_cmd", "sweep_cmd", "show_cmd"]
 
 
 #: Exit status when standard output is closed under the command (128 + SIGPIPE, as a shell reports).
