@@ -8,7 +8,8 @@ Modules: :mod:`~planshape.envs.maze_map` (maps and the maze's facts),
 :mod:`~planshape.envs.pairs` (the paper's world/knowledge pairs),
 :mod:`~planshape.envs.routes` (flag orders and low-level route costs),
 :mod:`~planshape.envs.flag_costs` (cost-aware PDDL and plans from a map),
-:mod:`~planshape.envs.generate` (random flag problems) and :mod:`~planshape.envs.taxi`
+:mod:`~planshape.envs.generate` (random flag problems), :mod:`~planshape.envs.draw` (pictures of a
+maze's plan route and Φ per cell) and :mod:`~planshape.envs.taxi`
 (gymnasium's Taxi-v4: its abstraction and the problem of each episode).
 """
 

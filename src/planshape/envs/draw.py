@@ -204,7 +204,8 @@ def draw_maze(
     if potential is not None:
         grid = potential_grid(fmap, potential, taken)
         masked = np.ma.masked_invalid(grid)
-        im = ax.imshow(masked, cmap="viridis", alpha=0.85, extent=extent, origin="upper", interpolation="nearest")
+        im = ax.imshow(masked, cmap="viridis", alpha=0.85, extent=extent, origin="upper", interpolation="nearest",
+                       zorder=1.5)  # over the areas (a QuadMesh, zorder 1), under the walls and labels
         im.set_array(grid)  # the plotted data is the grid itself (NaN cells stay transparent)
         bar = fig.colorbar(im, ax=ax, fraction=0.04, pad=0.02)
         bar.set_label(f"Φ ({getattr(potential, 'name', type(potential).__name__)})")
@@ -221,7 +222,8 @@ def draw_maze(
     centres = area_centres(fmap)
     for label, name in zip(fmap.area_labels, fmap.area_names, strict=True):
         x, y = centres[name]
-        ax.text(x, y + 0.35, label, ha="center", va="top", fontsize=7, color="#444444", style="italic")
+        ax.text(x, y + 0.35, label, ha="center", va="top", fontsize=7, color="#333333", style="italic",
+                bbox={"boxstyle": "round,pad=0.1", "fc": "#ffffff", "ec": "none", "alpha": 0.7})
     for f in fmap.flags:
         r, c = f.position
         done = f.name.lower() in taken
