@@ -207,8 +207,9 @@ def draw_maze(
         im = ax.imshow(masked, cmap="viridis", alpha=0.85, extent=extent, origin="upper", interpolation="nearest",
                        zorder=1.5)  # over the areas (a QuadMesh, zorder 1), under the walls and labels
         im.set_array(grid)  # the plotted data is the grid itself (NaN cells stay transparent)
-        bar = fig.colorbar(im, ax=ax, fraction=0.04, pad=0.02)
-        bar.set_label(f"Φ ({getattr(potential, 'name', type(potential).__name__)})")
+        if not np.isnan(grid).all():  # a colour bar of no values would show a made-up range
+            bar = fig.colorbar(im, ax=ax, fraction=0.04, pad=0.02)
+            bar.set_label(f"Φ ({getattr(potential, 'name', type(potential).__name__)})")
         if np.isnan(grid).all():
             note = "no cell is on the plan with these flags taken: Fig. 1 carries the last plan value everywhere"
         else:
