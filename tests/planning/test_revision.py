@@ -1,0 +1,322 @@
+"""Knowledge revision (planshape.planning.revision) on real PDDL: the flag maze and a 1-D corridor."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from planshape.errors import ConfigurationError
+from planshape.planning import get_backend, load_task, solve
+from planshape.planning.revision import (
+    DEFAULT_ATTEMPTS,
+    Revision,
+    TransitionLog,
+    explain,
+    problem_text,
+    refuted,
+    replan,
+    revise,
+    revised_task,
+    write_problem,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+FLAGS = ROOT / "pddl" / "flags"
+DATA = ROOT / "tests" / "data" / "revision"
+
+
+@pytest.fixture(scope="module")
+def correct():
+    """plan-too-long knowledge: the correct problem, which lacks the world's door roomE-roomB."""
+    return load_task(FLAGS / "domain.pddl", FLAGS / "problem.pddl")
+
+
+@pytest.fixture(scope="module")
+def impossible():
+    """impossible-transition knowledge: a door roomE-roomB that the world lacks."""
+    return load_task(FLAGS / "domain.pddl", FLAGS / "problem-impossible-transition.pddl")
+
+
+@pytest.fixture(scope="module")
+def corridor():
+    return load_task(DATA / "domain.pddl", DATA / "problem-wrong.pddl")
+
+
+def z(*atoms):
+    return frozenset(atoms)
+
+
+def record_plan(log, task, plan, episode=0, times=1):
+    """Record every transition of the plan (as if the agent had followed it)."""
+    for a, b in zip(plan.states, plan.states[1:]):
+        log.record(episode, a, b, count=times)
+
+
+# ----------------------------------------------------------------------------- the log
+
+
+def test_log_counts_visits_and_episodes(correct):
+    log = TransitionLog.for_task(correct)
+    a, b = z("robot-in(halla)"), z("robot-in(hallb)")
+    log.record(0, a, a)
+    log.record(0, a, b)
+    log.record(2, ["(robot-in hallA)"], ["robot-in(hallb)", "next-to(halla,hallb)"])  # any spelling; statics dropped
+    assert log.count(a, b) == 2 and log.count(a, b, episode=0) == 1 and log.count(a, b, episode=1) == 0
+    assert log.visits(a) == 3 and log.visits(b) == 0
+    assert log.successors(a) == {b: 2}
+    assert log.transitions() == {(a, b): 2} and log.transitions(changes_only=False)[(a, a)] == 1
+    assert log.first_episode(a, b) == 0 and log.first_episode(b, a) is None
+    assert log.episodes == [0, 2] and log.last_episode == 2 and len(log) == 3
+    with pytest.raises(ConfigurationError):
+        log.record(-1, a, b)
+
+
+# ----------------------------------------------------------------------------- explain
+
+
+def test_explain_known_missing_and_unexplained(correct):
+    e = z("robot-in(roome)", "taken(flagc)")
+    # Known: a door of the knowledge.
+    [known] = explain(correct, e, z("robot-in(roomc)", "taken(flagc)"))
+    assert known.action == "move(roome,roomc)" and known.known
+    # The door the knowledge lacks: exactly one fact, one direction (move needs only next-to(?from, ?to)).
+    [door] = explain(correct, e, z("robot-in(roomb)", "taken(flagc)"))
+    assert door.action == "move(roome,roomb)"
+    assert door.missing == {"next-to(roome,roomb)"}
+    # take is explained through its fluent preconditions.
+    [take] = explain(correct, z("robot-in(roome)", "flag-in(flage,roome)"), z("robot-in(roome)", "taken(flage)"))
+    assert take.action == "take(flage,roome)" and take.known
+    # Unexplained, never guessed: a flag taken in another room, two moves at once, a self-transition.
+    assert explain(correct, z("robot-in(roome)", "flag-in(flaga,rooma)"), z("robot-in(roome)", "taken(flaga)")) == []
+    assert explain(correct, z("robot-in(roome)", "flag-in(flage,roome)"), z("robot-in(roomb)", "taken(flage)")) == []
+    assert explain(correct, e, e) == []
+
+
+def test_explain_with_fewer_observed_predicates(correct):
+    # An abstraction reporting only robot-in and taken: take's flag-in precondition is not observed.
+    preds = {"robot-in", "taken"}
+    [take] = explain(correct, z("robot-in(rooma)"), z("robot-in(rooma)", "taken(flaga)"), predicates=preds)
+    assert take.known and take.action == "take(flaga,rooma)"
+
+
+# ----------------------------------------------------------------------------- plan too long: adding a door
+
+
+def test_plan_too_long_discovers_the_missing_door(correct):
+    plan = solve(correct, "bfs")
+    assert len(plan) == 16
+    log = TransitionLog.for_task(correct)
+    record_plan(log, correct, plan)
+    assert revise(correct, log, plan) is None  # everything observed is explained
+    # The agent walks from roomE (flags C, E, F taken) through the unknown door into roomB.
+    taken = ("taken(flagc)", "taken(flage)", "taken(flagf)", "flag-in(flaga,rooma)", "flag-in(flagb,roomb)",
+             "flag-in(flagd,roomd)")
+    log.record(3, {"robot-in(roome)", *taken}, {"robot-in(roomb)", *taken})
+    event = revise(correct, log, plan, episode=3)
+    assert event is not None and event.episode == 3
+    assert event.added == {"next-to(roome,roomb)"} and not event.removed and not event.restored
+    assert event.evidence == {"next-to(roome,roomb)": 1}
+    assert "next-to(roome,roomb)" in event.task.init and "next-to(roomb,roome)" not in event.task.init
+    assert event.plan is not None and len(event.plan) < len(plan)
+    assert "move(roome,roomb)" in event.plan.actions
+    # The optimal planner agrees on the length of the revised task's optimal plan, where it is installed.
+    if not get_backend("fast-downward-opt").available():
+        pytest.skip("fast-downward-opt is not installed here")
+    assert len(solve(event.task, "fast-downward-opt")) == len(event.plan)
+
+
+def test_add_false_adds_nothing(correct):
+    plan = solve(correct, "bfs")
+    log = TransitionLog.for_task(correct)
+    log.record(0, z("robot-in(roome)"), z("robot-in(roomb)"))
+    assert revise(correct, log, plan, Revision(add=False)) is None
+    assert revise(correct, log, plan, Revision(min_count=2)) is None
+    log.record(1, z("robot-in(roome)"), z("robot-in(roomb)"))
+    assert revise(correct, log, plan, Revision(min_count=2)).added == {"next-to(roome,roomb)"}
+
+
+# ----------------------------------------------------------------------------- impossible transition: removing one
+
+
+def _stuck_at(log, plan, step, steps, episode=0, other=None):
+    """``steps`` time steps in the plan state before ``step``: self-transitions and one move elsewhere."""
+    here = plan.states[step]
+    log.record(episode, here, other)
+    if steps > 1:
+        log.record(episode, here, here, count=steps - 1)
+
+
+def test_impossible_transition_is_refuted_after_the_budget_and_restored(impossible):
+    plan = solve(impossible, "bfs")
+    door = next(i for i, a in enumerate(plan.actions) if a in ("move(roomb,roome)", "move(roome,roomb)"))
+    here = plan.states[door]
+    log = TransitionLog.for_task(impossible)
+    for a, b in zip(plan.states[:door], plan.states[1 : door + 1]):  # the plan up to the door
+        log.record(0, a, b)
+    # From the door's room the agent only ever goes back to hallB (the other successor).
+    back = (here - {a for a in here if a.startswith("robot-in")}) | {"robot-in(hallb)"}
+    _stuck_at(log, plan, door, DEFAULT_ATTEMPTS - 1, other=back)
+    log_visits = log.visits(here)
+    assert log_visits < DEFAULT_ATTEMPTS
+    assert refuted(impossible, log, plan) == [] and revise(impossible, log, plan) is None
+    log.record(1, here, here)  # the budget is reached
+    [r] = refuted(impossible, log, plan)
+    fact = "next-to(" + ",".join(impossible.actions[plan.actions[door]].args) + ")"
+    assert r.step == door and r.proposal == fact and r.others == 1 and r.visits == DEFAULT_ATTEMPTS
+    assert r.suspects == ((fact, 0),)
+    event = revise(impossible, log, plan, episode=1)
+    assert event.removed == {fact} and not event.added and event.evidence == {fact: DEFAULT_ATTEMPTS}
+    assert fact not in event.task.init and event.plan is not None
+    assert plan.actions[door] not in event.plan.actions
+    # A second round removes the other direction of the door when it is refuted in turn: the plan is Fig. 5's 16.
+    plan2, task2 = event.plan, event.task
+    door2 = next((i for i, a in enumerate(plan2.actions) if a in ("move(roomb,roome)", "move(roome,roomb)")), None)
+    assert door2 is not None
+    history = [event]
+    if door2 is not None:
+        here2 = plan2.states[door2]
+        other2 = (here2 - {a for a in here2 if a.startswith("robot-in")}) | {"robot-in(roomc)"}
+        _stuck_at(log, plan2, door2, DEFAULT_ATTEMPTS, episode=2, other=other2)
+        event2 = revise(task2, log, plan2, history=history, episode=2)
+        assert event2 is not None and len(event2.removed) == 1 and not event2.added
+        assert len(event2.plan) == 16
+        history.append(event2)
+        task2, plan2 = event2.task, event2.plan
+    # The world turns out to have the door after all: the removal is undone.
+    log.record(3, here, (here - {a for a in here if a.startswith("robot-in")})
+               | {"robot-in(" + impossible.actions[plan.actions[door]].args[1] + ")"})
+    undo = revise(task2, log, plan2, history=history, episode=3)
+    assert undo is not None and fact in undo.added and fact in undo.restored
+    assert fact in undo.task.init
+
+
+def test_no_refutation_when_the_agent_never_leaves(impossible):
+    plan = solve(impossible, "bfs")
+    log = TransitionLog.for_task(impossible)
+    log.record(0, plan.states[0], plan.states[0], count=DEFAULT_ATTEMPTS * 2)
+    assert refuted(impossible, log, plan) == []  # stuck, not refuted
+    log.record(0, plan.states[0], plan.states[1])
+    assert refuted(impossible, log, plan) == []  # the plan's transition was observed
+
+
+def test_supported_suspects_are_not_removed(correct):
+    plan = solve(correct, "bfs")
+    assert plan.actions[:2] == ("move(halla,hallb)", "move(hallb,roomb)")
+    hallb = plan.states[1]
+    log = TransitionLog.for_task(correct)
+    log.record(0, plan.states[0], hallb)
+    log.record(0, hallb, plan.states[0])  # the agent moves, just never into roomB from this state
+    log.record(0, hallb, hallb, count=DEFAULT_ATTEMPTS)
+    [r] = refuted(correct, log, plan)
+    assert r.proposal == "next-to(hallb,roomb)" and r.suspects == (("next-to(hallb,roomb)", 0),)
+    # From hallB with flag C taken, the agent did walk into roomB: the door was seen to hold, so it is kept.
+    later = (hallb - {"flag-in(flagc,roomc)"}) | {"taken(flagc)"}
+    log.record(1, later, (later - {"robot-in(hallb)"}) | {"robot-in(roomb)"})
+    [r] = refuted(correct, log, plan)
+    assert r.proposal is None and r.suspects == (("next-to(hallb,roomb)", 1),)
+    assert revise(correct, log, plan, episode=1) is None
+
+
+# ----------------------------------------------------------------------------- budget, K, min_episodes
+
+
+def test_budget_and_k_and_min_episodes(corridor):
+    plan = solve(corridor, "bfs")
+    assert plan.actions == ("step(c0,c4)",)
+    log = TransitionLog.for_task(corridor)
+    log.record(0, z("at(c0)"), z("at(c1)"))
+    log.record(0, z("at(c0)"), z("at(c0)"), count=98)
+    params = Revision(attempts=100, min_episodes=3, max_revisions=1)
+    assert revise(corridor, log, plan, params) is None  # 99 < 100 steps in at(c0)
+    log.record(0, z("at(c0)"), z("at(c0)"))
+    log.record(0, z("at(c2)"), z("at(c3)"))
+    event = revise(corridor, log, plan, params, episode=5)
+    assert event is not None and event.removed == {"adj(c0,c4)"} and event.added == {"adj(c2,c3)"}
+    # K = 1: no second revision; min_episodes = 3: none at episodes 6 and 7, one at 8.
+    again = Revision(attempts=100, min_episodes=3, max_revisions=2)
+    log.record(6, z("at(c3)"), z("at(c2)"))
+    assert revise(event.task, log, event.plan, params, history=[event], episode=9) is None
+    assert revise(event.task, log, event.plan, again, history=[event], episode=6) is None
+    assert revise(event.task, log, event.plan, again, history=[event], episode=7) is None
+    later = revise(event.task, log, event.plan, again, history=[event], episode=8)
+    assert later is not None and later.added == {"adj(c3,c2)"}
+    with pytest.raises(ConfigurationError):
+        Revision(attempts=0)
+    with pytest.raises(ConfigurationError):
+        Revision(min_episodes=-1)
+
+
+# ----------------------------------------------------------------------------- corridor: both revisions; unsolvable
+
+
+def test_corridor_adds_the_missing_link_and_removes_the_invented_one(corridor):
+    plan = solve(corridor, "bfs")
+    log = TransitionLog.for_task(corridor)
+    for i in range(4):  # the agent walks c0 -> c4 along the real corridor, several episodes
+        for a, b in (("c0", "c1"), ("c1", "c2"), ("c2", "c3"), ("c3", "c4")):
+            log.record(i, z(f"at({a})"), z(f"at({b})"))
+    [e] = explain(corridor, z("at(c2)"), z("at(c3)"))
+    assert e.missing == {"adj(c2,c3)"}
+    log.record(4, z("at(c0)"), z("at(c0)"), count=DEFAULT_ATTEMPTS)
+    event = revise(corridor, log, plan, episode=4)
+    assert event.added == {"adj(c2,c3)"} and event.removed == {"adj(c0,c4)"}
+    assert event.evidence == {"adj(c2,c3)": 4, "adj(c0,c4)": DEFAULT_ATTEMPTS + 4}
+    assert event.plan.actions == ("step(c0,c1)", "step(c1,c2)", "step(c2,c3)", "step(c3,c4)")
+    assert "4 step(s)" in event.message
+
+
+def test_unsolvable_revision_keeps_the_last_plan(corridor):
+    plan = solve(corridor, "bfs")
+    log = TransitionLog.for_task(corridor)
+    log.record(0, z("at(c0)"), z("at(c1)"))
+    log.record(0, z("at(c0)"), z("at(c0)"), count=DEFAULT_ATTEMPTS)
+    cache: dict = {}
+    event = revise(corridor, log, plan, episode=0, cache=cache)
+    assert event.removed == {"adj(c0,c4)"} and not event.added
+    assert event.plan is None and not event.solvable
+    assert event.kept_plan is plan and event.current_plan is plan
+    assert "no plan" in event.message and "last solvable plan" in event.message
+    assert len(cache) == 1  # the unsolvable answer is cached
+
+
+def test_replan_cache_is_keyed_on_the_init(corridor):
+    cache: dict = {}
+    a = revised_task(corridor, add=["adj(c2,c3)"])
+    b = revised_task(corridor, add=["adj(c2,c3)"])
+    p = replan(a, "bfs", cache=cache)
+    assert replan(b, "bfs", cache=cache) is p and len(cache) == 1
+    replan(corridor, "bfs", cache=cache)
+    assert len(cache) == 2
+
+
+def test_revised_task_checks_its_facts(corridor):
+    with pytest.raises(ConfigurationError, match="only static"):
+        revised_task(corridor, add=["at(c3)"])
+    with pytest.raises(ConfigurationError, match="unknown object"):
+        revised_task(corridor, add=["adj(c2,c9)"])
+    with pytest.raises(ConfigurationError, match="both"):
+        revised_task(corridor, add=["adj(c2,c3)"], remove=["adj(c2,c3)"])
+
+
+# ----------------------------------------------------------------------------- write_problem
+
+
+@pytest.mark.parametrize("reader", ["up", "tarski"])
+def test_write_problem_round_trips(tmp_path, correct, reader):
+    task = revised_task(correct, add=["next-to(roome,roomb)"], remove=["next-to(halla,roomd)"])
+    path = write_problem(task, tmp_path / "sub" / "revised.pddl")
+    back = load_task(FLAGS / "domain.pddl", path, reader=reader)
+    assert back.init == task.init and back.goal == task.goal and back.objects == task.objects
+    assert set(back.actions) == set(task.actions)
+    assert not list(tmp_path.glob("sub/.*.tmp"))
+
+
+def test_write_problem_round_trips_costs(tmp_path):
+    domain = ROOT / "pddl" / "flags-costs" / "domain.pddl"
+    task = load_task(domain, ROOT / "pddl" / "flags-costs" / "problem.pddl")
+    back = load_task(domain, write_problem(task, tmp_path / "p.pddl"))
+    assert back.init == task.init and back.lifted.numeric_init == task.lifted.numeric_init
+    assert back.uses_costs and {a: g.cost for a, g in back.actions.items()} == {
+        a: g.cost for a, g in task.actions.items()}
+    assert problem_text(back) == problem_text(task)
