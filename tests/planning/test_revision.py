@@ -14,6 +14,7 @@ from planshape.planning.revision import (
     TransitionLog,
     explain,
     problem_text,
+    proposals,
     refuted,
     replan,
     revise,
@@ -259,7 +260,9 @@ def test_corridor_adds_the_missing_link_and_removes_the_invented_one(corridor):
     [e] = explain(corridor, z("at(c2)"), z("at(c3)"))
     assert e.missing == {"adj(c2,c3)"}
     log.record(4, z("at(c0)"), z("at(c0)"), count=DEFAULT_ATTEMPTS)
+    log.record(4, z("at(c1)"), z())  # the robot vanishes: no schema explains it, nothing is guessed for it
     event = revise(corridor, log, plan, episode=4)
+    assert event.unexplained == ((z("at(c1)"), z()),) and event.ambiguous == ()
     assert event.added == {"adj(c2,c3)"} and event.removed == {"adj(c0,c4)"}
     assert event.evidence == {"adj(c2,c3)": 4, "adj(c0,c4)": DEFAULT_ATTEMPTS + 4}
     assert event.plan.actions == ("step(c0,c1)", "step(c1,c2)", "step(c2,c3)", "step(c3,c4)")
@@ -320,3 +323,39 @@ def test_write_problem_round_trips_costs(tmp_path):
     assert back.uses_costs and {a: g.cost for a, g in back.actions.items()} == {
         a: g.cost for a, g in task.actions.items()}
     assert problem_text(back) == problem_text(task)
+
+
+AMBIGUOUS_DOMAIN = """
+(define (domain corridor-jumps)
+  (:requirements :strips :typing)
+  (:types cell)
+  (:predicates (at ?c - cell) (adj ?a - cell ?b - cell) (far ?a - cell ?b - cell))
+  (:action step
+    :parameters (?from - cell ?to - cell)
+    :precondition (and (at ?from) (adj ?from ?to))
+    :effect (and (not (at ?from)) (at ?to)))
+  (:action jump
+    :parameters (?from - cell ?to - cell)
+    :precondition (and (at ?from) (far ?from ?to))
+    :effect (and (not (at ?from)) (at ?to))))
+"""
+
+AMBIGUOUS_PROBLEM = """
+(define (problem jumps)
+  (:domain corridor-jumps)
+  (:objects c0 c1 c2 - cell)
+  (:init (at c0) (adj c0 c1) (adj c1 c2) (far c1 c0))
+  (:goal (at c2)))
+"""
+
+
+def test_a_change_two_fact_sets_explain_is_ambiguous_and_not_added():
+    task = load_task(AMBIGUOUS_DOMAIN, AMBIGUOUS_PROBLEM)
+    exps = explain(task, z("at(c0)"), z("at(c2)"))
+    assert [e.missing for e in exps] == [{"far(c0,c2)"}, {"adj(c0,c2)"}]  # jump before step: by name
+    plan = solve(task, "bfs")
+    log = TransitionLog.for_task(task)
+    log.record(0, z("at(c0)"), z("at(c2)"))
+    assert revise(task, log, plan) is None  # nothing to add: which fact is missing is not known
+    found = proposals(task, log, plan)
+    assert found["ambiguous"] == [(z("at(c0)"), z("at(c2)"))] and not found["add"] and not found["unexplained"]

@@ -468,6 +468,7 @@ def write_problem(task: Task, path: str | Path) -> Path:
     The path is required: nothing is written into the current folder unless it is asked for.
 
     Raises:
+        ConfigurationError: no path is given.
         OutputPathError: ``path`` cannot be written (see :mod:`planshape.fileio`).
     """
     if path is None or (isinstance(path, str) and not path):
@@ -636,7 +637,20 @@ def proposals(
     task: Task, log: TransitionLog, plan: Plan, params: Revision = Revision(), *,
     predicates: Iterable[str] | None = None, removed_before: Iterable[str] = (),
 ) -> dict[str, Any]:
-    """What :func:`revise` would change, without building a task: facts to add and remove with evidence."""
+    """What :func:`revise` would change, without building a task or replanning.
+
+    Args:
+        task: the current knowledge.
+        log: the observed transitions.
+        plan: the current plan (for :func:`refuted`).
+        params: the :class:`Revision` parameters (``add``, ``remove``, ``attempts``, ``min_count``).
+        predicates: the observed predicates (default: the log's).
+        removed_before: facts removed by earlier revisions (restored when an observed change needs them).
+
+    Returns:
+        a dict with ``"add"`` and ``"remove"`` (fact -> evidence count, as in :class:`RevisionEvent`),
+        ``"unexplained"`` and ``"ambiguous"`` (lists of observed changes ``(z, z')``).
+    """
     observed = _predicates(log, predicates)
     removed_before = frozenset(removed_before)
     add: dict[str, int] = {}
@@ -774,3 +788,23 @@ def observe_info(
         return False
     log.record(episode, z, z_next)
     return True
+
+
+__all__ = [
+    "DEFAULT_ATTEMPTS",
+    "Explanation",
+    "Refutation",
+    "Revision",
+    "RevisionEvent",
+    "TransitionLog",
+    "explain",
+    "observe_info",
+    "problem_text",
+    "proposals",
+    "refuted",
+    "replan",
+    "revise",
+    "revised_task",
+    "support",
+    "write_problem",
+]
