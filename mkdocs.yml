@@ -25,6 +25,7 @@ nav:
       - Reproducing the paper: reproduction.md
       - Reproduction report: reproduction/report.md
       - Scaling out (Ray): scaling-out.md
+      - Knowledge revision: knowledge-revision.md
       - What planshape guarantees: guarantees.md
   - Studies:
       - Overview: studies/index.md
