@@ -69,6 +69,17 @@ Visit recorder (first ``record_episodes`` episodes of a call)
     state at each reset, then once per step whose ``z'`` differs from the previous ``z``.
     ``visited_states`` / ``visited_abstract`` mark the distinct low-level / abstract states
     seen (start states included).
+
+Transition counter (``count_transitions=True``, issue 14)
+    Every step from abstract ``z`` to ``z'`` adds one to ``z_steps[z]`` and, when ``z' != z``,
+    to ``transitions[z, z']``: the evidence knowledge revision reads
+    (:mod:`planshape.experiments.compiled.revise`). It only writes its own arrays, so the run
+    is the same with it on or off; off, it is one untaken branch per step.
+
+Chunks
+    A run of ``E`` episodes made as several calls, each passing the previous call's ``state``,
+    the same (advanced) generator and ``episode_offset`` / ``total_episodes = E`` (or the
+    matching slice of the schedule as an explicit array), is bit-identical to one call.
 """
 
 from __future__ import annotations
@@ -92,6 +103,7 @@ from planshape.agents.common import (
     check_rng,
     check_tie_break,
     epsilon_array,
+    linear_epsilon,
 )
 from planshape.agents.dyna_q import DEFAULT_PLANNING_STEPS
 from planshape.envs.maze_map import FLAG_REWARD, MAX_EPISODE_STEPS
@@ -423,6 +435,13 @@ class EngineResult:
             truncated, so count cut episodes with this array, not from ``steps``.
         state: final :class:`EngineState` (``state.q`` is the Q table).
         visits: the :class:`VisitRecord`, or ``None`` if not requested.
+        transitions: with ``count_transitions``, ``int64[n_abstract, n_abstract]``: entry
+            ``[z, z']`` (``z != z'``) counts the steps of this call from abstract state ``z`` to
+            ``z'`` (the diagonal is 0); else ``None``.
+        z_steps: with ``count_transitions``, ``int64[n_abstract]``, the time steps spent in each
+            ``z`` (one per step taken from it, self-transitions included; so ``z_steps[z] -
+            transitions[z].sum()`` steps stayed in ``z``); else ``None``. Both count every step
+            as :func:`planshape.planning.revision.observe_info` does on the generic path.
     """
 
     env_return: np.ndarray
@@ -432,6 +451,8 @@ class EngineResult:
     truncated: np.ndarray
     state: EngineState
     visits: VisitRecord | None = field(default=None)
+    transitions: np.ndarray | None = field(default=None, repr=False)
+    z_steps: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def q(self) -> np.ndarray:
@@ -686,9 +707,14 @@ def _run_kernel(
     entries,
     visited_s,
     visited_z,
+    count,
+    trans,
+    z_steps,
 ):  # pragma: no cover - compiled
-    # next_cell and q are flat (cell * n_actions + a, s * n_actions + a).
+    # next_cell and q are flat (cell * n_actions + a, s * n_actions + a); trans is flat
+    # (z * n_abstract + z'), written only when count is set.
     n_episodes = epsilons.shape[0]
+    n_z = z_steps.shape[0]
     ties = np.empty(n_actions, dtype=np.int64)
     n_masks = 1 << n_flags
     popcount = np.zeros(n_masks, dtype=np.int64)
@@ -740,6 +766,10 @@ def _run_kernel(
                     entries[_ix(z2)] += 1
                 visited_s[_ix(s2)] = True
                 visited_z[_ix(z2)] = True
+            if count:
+                z_steps[_ix(z)] += 1
+                if z2 != z:
+                    trans[_ix(z * n_z + z2)] += 1
             truncated = t >= max_steps
             sa = _ix(b + a)
             if dyna:
@@ -802,6 +832,9 @@ def run_engine(
     *,
     record_episodes: int = 0,
     state: EngineState | None = None,
+    count_transitions: bool = False,
+    episode_offset: int = 0,
+    total_episodes: int | None = None,
 ) -> EngineResult:
     """Run one learning run (or a chunk of one) in compiled code.
 
@@ -818,6 +851,16 @@ def run_engine(
         record_episodes: record visits during the first this-many episodes of this call.
         state: carry-over learner state from a previous call; ``None`` starts fresh (Q at
             ``learner.q_init``). A carried-over Q keeps its values; ``q_init`` only fills a fresh one.
+        count_transitions: count the abstract transitions of this call into
+            ``EngineResult.transitions`` and ``EngineResult.z_steps`` (see :class:`EngineResult`);
+            the run itself (returns, Q, draws) is the same with or without.
+        episode_offset: with an int ``episodes``, the index of this call's first episode in a
+            run of ``total_episodes`` episodes: the call runs episodes ``episode_offset`` to
+            ``episode_offset + episodes - 1`` of that run's linear schedule, so a run made of
+            chunks (each passing the previous call's ``state`` and the same generator) is the
+            run made in one call. Ignored (must be 0) with an explicit schedule.
+        total_episodes: the length of the whole run's schedule (default: ``episode_offset +
+            episodes``, which with ``episode_offset=0`` is the call's own length, as before).
 
     Returns:
         An :class:`EngineResult`.
@@ -826,8 +869,10 @@ def run_engine(
     if isinstance(episodes, int | np.integer):
         if episodes < 1:
             raise ConfigurationError(f"episodes must be >= 1, got {episodes}")
-        epsilons = epsilon_array(int(episodes), learner.eps_start, learner.eps_end)
+        epsilons = _schedule(int(episodes), learner, episode_offset, total_episodes)
     else:
+        if episode_offset or total_episodes is not None:
+            raise ConfigurationError("episode_offset and total_episodes need an int episodes, not a schedule")
         epsilons = np.ascontiguousarray(episodes, dtype=np.float64)
         if epsilons.ndim != 1 or epsilons.size < 1:
             raise ConfigurationError("an explicit epsilon schedule must be a non-empty 1-d array")
@@ -856,6 +901,10 @@ def run_engine(
     entries = np.zeros(world.n_abstract if rec else 0, dtype=np.int64)
     visited_s = np.zeros(world.n_states if rec else 0, dtype=np.bool_)
     visited_z = np.zeros(world.n_abstract if rec else 0, dtype=np.bool_)
+    count = bool(count_transitions)
+    n_z = world.n_abstract
+    trans = np.zeros(n_z * n_z if count else 0, dtype=np.int64)
+    z_steps = np.zeros(n_z if count else 0, dtype=np.int64)
     pcg = _pcg_state(rng)
     state.n_seen = int(
         _run_kernel(
@@ -896,6 +945,9 @@ def run_engine(
             entries,
             visited_s,
             visited_z,
+            count,
+            trans,
+            z_steps,
         )
     )
     _pcg_write_back(rng, pcg)
@@ -912,7 +964,25 @@ def run_engine(
         truncated=truncated,
         state=state,
         visits=visits,
+        transitions=trans.reshape(n_z, n_z) if count else None,
+        z_steps=z_steps if count else None,
     )
+
+
+def _schedule(episodes: int, learner: Learner, offset: int, total: int | None) -> np.ndarray:
+    # Episodes offset .. offset + episodes - 1 of the linear schedule over total episodes.
+    if isinstance(offset, bool) or not isinstance(offset, int | np.integer) or offset < 0:
+        raise ConfigurationError(f"episode_offset must be a non-negative int, got {offset!r}")
+    offset = int(offset)
+    total = offset + episodes if total is None else total
+    if isinstance(total, bool) or not isinstance(total, int | np.integer) or total < offset + episodes:
+        raise ConfigurationError(
+            f"total_episodes must be an int >= episode_offset + episodes = {offset + episodes}, got {total!r}"
+        )
+    if offset == 0 and total == episodes:
+        return epsilon_array(episodes, learner.eps_start, learner.eps_end)
+    return np.array([linear_epsilon(i, int(total), learner.eps_start, learner.eps_end)
+                     for i in range(offset, offset + episodes)], dtype=np.float64)
 
 
 def bench_engine(
