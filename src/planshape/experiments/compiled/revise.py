@@ -1,0 +1,277 @@
+"""Knowledge revision in the compiled engine (issue 14, part 3): a run in chunks, revised between them.
+
+:func:`run_with_revision` runs a learner on a wrong-knowledge pair (:data:`planshape.envs.PAIRS`)
+in chunks of episodes with the engine's transition counter on
+(:func:`~planshape.experiments.compiled.engine.run_engine` with ``count_transitions=True``).
+Between two chunks it turns the counts so far into a
+:class:`~planshape.planning.revision.TransitionLog` (abstract ids to atoms with
+:func:`~planshape.experiments.compiled.tabulate.abstract_atoms`, the time steps per abstract
+state with them) and asks :func:`planshape.planning.revision.revise` whether the knowledge's
+static facts should change. On a new plan the potential is tabulated again and Fig. 1's
+``Max`` memory restarts (all zeros); Q, Dyna-Q's model and the generator carry on. A revision
+takes effect at the next chunk's first episode (the boundary); nothing changes inside a chunk.
+
+The chunks continue one epsilon schedule over the whole run (``episode_offset`` /
+``total_episodes``), so without revision (``revision=None``) the run is bit-identical to one
+:func:`run_engine` call of ``episodes`` episodes.
+
+The log's per-episode breakdown is per chunk: a chunk's counts are recorded under its last
+episode (``TransitionLog.first_episode`` is then the last episode of the chunk in which a
+transition was first seen).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from planshape.envs import ABSTRACT_PREDICATES, MAX_RETURN, get_pair, load_map
+from planshape.errors import ConfigurationError
+from planshape.experiments.compiled.engine import EngineResult, EngineState, Learner, Shaping, World, run_engine
+from planshape.experiments.compiled.tabulate import abstract_atoms, tabulate
+from planshape.planning import load_task, solve
+from planshape.planning.plan import Plan
+from planshape.planning.revision import Revision, RevisionEvent, TransitionLog, revise
+from planshape.planning.task import Task
+from planshape.resources import pddl_path
+
+#: Episodes per chunk by default (revisions take effect at chunk boundaries).
+DEFAULT_CHUNK = 1000
+#: The default revision parameters (:class:`~planshape.planning.revision.Revision`'s defaults).
+DEFAULT_REVISION = Revision()
+
+
+def log_from_counts(
+    transitions: np.ndarray,
+    z_steps: np.ndarray,
+    atoms: list[frozenset[str]],
+    episode: int,
+    log: TransitionLog | None = None,
+    predicates: tuple[str, ...] = ABSTRACT_PREDICATES,
+) -> TransitionLog:
+    """Record the engine's counts in a :class:`TransitionLog`, under ``episode``.
+
+    Args:
+        transitions: ``int64[n_z, n_z]`` counts of changes ``z -> z'`` (``EngineResult.transitions``).
+        z_steps: ``int64[n_z]`` time steps spent in each ``z`` (``EngineResult.z_steps``).
+        atoms: the atom set of every abstract id (:func:`abstract_atoms`).
+        episode: the episode to record them under.
+        log: a log to add to (``None``: a new one over ``predicates``).
+        predicates: the observed predicates of a new log.
+
+    Returns:
+        the log: for every ``z``, ``transitions[z, z']`` records of ``(z, z')`` and the remaining
+        ``z_steps[z] - transitions[z].sum()`` records of ``(z, z)``, so that its counts and visits
+        are the engine's.
+    """
+    n = len(atoms)
+    if transitions.shape != (n, n) or z_steps.shape != (n,):
+        raise ConfigurationError(f"counts of shape {transitions.shape} and {z_steps.shape} do not fit {n} ids")
+    log = TransitionLog(predicates) if log is None else log
+    out = transitions.sum(axis=1)
+    stay = z_steps - out
+    if (stay < 0).any() or np.diagonal(transitions).any():
+        raise ConfigurationError("inconsistent counts: more changes out of a state than steps in it")
+    for z, z2 in zip(*np.nonzero(transitions)):
+        log.record(int(episode), atoms[z], atoms[z2], int(transitions[z, z2]))
+    for z in np.flatnonzero(stay):
+        log.record(int(episode), atoms[z], atoms[z], int(stay[z]))
+    return log
+
+
+def pair_knowledge(pair: str, planner: str = "bfs", timeout: float | None = 60.0) -> tuple[Task, Plan]:
+    """A pair's knowledge task and its plan: the pair's plan file, else ``planner``'s plan."""
+    p = get_pair(pair)
+    task = load_task(pddl_path(p.domain), pddl_path(p.problem))
+    if p.plan_file is not None:
+        return task, solve(task, "file", plan_file=pddl_path(p.plan_file))
+    return task, solve(task, planner, timeout=timeout)
+
+
+def plan_shaping(
+    task: Task,
+    plan: Plan,
+    world_or_map: Any,
+    *,
+    potential: str = "plan",
+    gamma: float,
+    scale: float | str = 1.0,
+    max_return: float = MAX_RETURN,
+    zero_terminal: bool = False,
+) -> Shaping:
+    """The engine tables of a registered potential over ``task`` and ``plan`` (as the reproduction builds them)."""
+    from planshape.potentials import build_potential, potential_options
+
+    options = {k: v for k, v in {"count_predicates": ("taken",)}.items() if k in potential_options(potential)}
+    pot = build_potential(potential, task, plan, scale=scale, max_return=max_return,
+                          predicates=ABSTRACT_PREDICATES, **options)
+    return tabulate(pot, world_or_map, gamma, zero_terminal)
+
+
+@dataclass(frozen=True)
+class RevisionRecord:
+    """A revision of a run, as :func:`run_with_revision` applied it.
+
+    Attributes:
+        episode: the first episode that ran with the revised knowledge (a chunk boundary).
+        event: the :class:`~planshape.planning.revision.RevisionEvent` (``event.episode`` is the last
+            episode observed before it).
+        applied: whether the shaping changed (the revised task had a plan); otherwise the knowledge
+            and plan stay as they were.
+    """
+
+    episode: int
+    event: RevisionEvent = field(repr=False)
+    applied: bool
+
+    @property
+    def added(self) -> frozenset[str]:
+        """Static facts added."""
+        return self.event.added
+
+    @property
+    def removed(self) -> frozenset[str]:
+        """Static facts removed."""
+        return self.event.removed
+
+    @property
+    def plan_length(self) -> int | None:
+        """Length of the new plan (``None`` when the revised task had none)."""
+        return None if self.event.plan is None else len(self.event.plan)
+
+
+@dataclass(frozen=True)
+class RevisionRun:
+    """A run made by :func:`run_with_revision`.
+
+    Attributes:
+        result: the per-episode arrays of all chunks, concatenated, as an
+            :class:`~planshape.experiments.compiled.engine.EngineResult` (its ``transitions`` and
+            ``z_steps`` are the whole run's counts; ``state`` the final learner state).
+        events: the revisions applied or tried, in order.
+        task: the knowledge at the end.
+        plan: the plan at the end.
+        log: the transition log at the end.
+    """
+
+    result: EngineResult
+    events: list[RevisionRecord]
+    task: Task = field(repr=False)
+    plan: Plan = field(repr=False)
+    log: TransitionLog = field(repr=False)
+
+
+def run_with_revision(
+    pair: str,
+    learner: Learner,
+    episodes: int,
+    rng: np.random.Generator | int,
+    *,
+    chunk: int = DEFAULT_CHUNK,
+    revision: Revision | None = DEFAULT_REVISION,
+    planner: str = "bfs",
+    potential: str = "plan",
+    scale: float | str = 1.0,
+    max_return: float = MAX_RETURN,
+    zero_terminal: bool = False,
+    max_episode_steps: int | None = None,
+    timeout: float | None = 60.0,
+    cache: dict | None = None,
+    knowledge: tuple[Task, Plan] | None = None,
+) -> RevisionRun:
+    """Run ``learner`` on ``pair`` for ``episodes`` episodes in chunks, revising the knowledge between them.
+
+    Args:
+        pair: a pair of :data:`planshape.envs.PAIRS` (its world and its knowledge).
+        learner: the engine learner (its ``gamma`` is also the shaping's, as in the reproduction).
+        episodes: episodes of the whole run.
+        rng: a generator (it advances) or a seed.
+        chunk: episodes per chunk; revisions take effect at the boundaries.
+        revision: the :class:`~planshape.planning.revision.Revision` parameters, or ``None`` for no
+            revision (the same chunked run, bit-identical to one engine call).
+        planner: the planner of the initial plan (when the pair has no plan file) and of every replan.
+        potential: the registered potential over the plan (``"plan"``: Fig. 1).
+        scale: the potential's scale ω (1 in the headline configs: plan steps).
+        max_return: the range ``scale="auto"`` scales to.
+        zero_terminal: Φ of a terminal state is 0 in F (``False``, the headline configs' raw terminal Φ).
+        max_episode_steps: the world's step cap (default: the map's).
+        timeout: the planner's time-out.
+        cache: plans by revised init, shared by the caller across runs (see
+            :func:`~planshape.planning.revision.replan`); ``None``: one per run.
+        knowledge: ``(task, plan)`` to start from instead of :func:`pair_knowledge`.
+
+    Returns:
+        a :class:`RevisionRun`.
+    """
+    for name, v in (("episodes", episodes), ("chunk", chunk)):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
+            raise ConfigurationError(f"{name} must be a positive int, got {v!r}")
+    p = get_pair(pair)
+    flag_map = load_map(p.map_name)
+    world = World.from_env(flag_map, max_episode_steps=max_episode_steps)
+    atoms = abstract_atoms(tuple(a.lower() for a in flag_map.area_names), tuple(f.lower() for f in flag_map.flag_names))
+    task, plan = pair_knowledge(pair, planner, timeout) if knowledge is None else knowledge
+    cache = {} if cache is None else cache
+
+    def tables(t: Task, pl: Plan) -> Shaping:
+        return plan_shaping(t, pl, flag_map, potential=potential, gamma=learner.gamma, scale=scale,
+                            max_return=max_return, zero_terminal=zero_terminal)
+
+    shaping = tables(task, plan)
+    rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
+    state: EngineState | None = None
+    log = TransitionLog(ABSTRACT_PREDICATES)
+    n_z = world.n_abstract
+    trans = np.zeros((n_z, n_z), dtype=np.int64)
+    z_steps = np.zeros(n_z, dtype=np.int64)
+    parts: list[EngineResult] = []
+    events: list[RevisionRecord] = []
+    history: list[RevisionEvent] = []
+    start = 0
+    while start < episodes:
+        n = min(int(chunk), int(episodes) - start)
+        res = run_engine(world, shaping, learner, n, rng, state=state, count_transitions=True,
+                         episode_offset=start, total_episodes=int(episodes))
+        state = res.state
+        parts.append(res)
+        trans += res.transitions
+        z_steps += res.z_steps
+        end = start + n
+        if revision is not None and end < episodes:
+            log_from_counts(res.transitions, res.z_steps, atoms, end - 1, log)
+            event = revise(task, log, plan, revision, history=history, episode=end - 1, planner=planner,
+                           timeout=timeout, cache=cache, predicates=ABSTRACT_PREDICATES)
+            if event is not None:
+                history.append(event)
+                applied = event.plan is not None
+                events.append(RevisionRecord(end, event, applied))
+                if applied:
+                    task, plan = event.task, event.plan
+                    shaping = tables(task, plan)
+                    state.max_table[:] = 0.0  # Fig. 1's memory restarts with the new plan
+        start = end
+    result = EngineResult(
+        env_return=np.concatenate([r.env_return for r in parts]),
+        shaped_return=np.concatenate([r.shaped_return for r in parts]),
+        flags=np.concatenate([r.flags for r in parts]),
+        steps=np.concatenate([r.steps for r in parts]),
+        truncated=np.concatenate([r.truncated for r in parts]),
+        state=state,
+        transitions=trans,
+        z_steps=z_steps,
+    )
+    return RevisionRun(result, events, task, plan, log)
+
+
+__all__ = [
+    "DEFAULT_CHUNK",
+    "DEFAULT_REVISION",
+    "RevisionRecord",
+    "RevisionRun",
+    "log_from_counts",
+    "pair_knowledge",
+    "plan_shaping",
+    "run_with_revision",
+]
