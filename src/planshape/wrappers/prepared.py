@@ -83,6 +83,9 @@ class PreparedShaping:
         self.ignore_unknown_atoms = bool(ignore_unknown_atoms)
         self.plans_made = int(plans_made)
         self.wrapped = 0
+        #: how the potential was built (a :class:`PotentialRecipe`), for rebuilding it for a revised task;
+        #: ``None`` when it was not built by :func:`prepare_shaping` from a fixed task.
+        self.recipe: PotentialRecipe | None = None
 
     @property
     def follows_episode(self) -> bool:
@@ -235,23 +238,68 @@ def prepare_shaping(
                 made += 1
         return plans[0]
 
-    names = _names_in(potential)
-    _check_combination(names, potential_options)
-
-    def build(name: str) -> Potential:
-        spec = get_potential_spec(name)
-        the_plan = get_plan() if spec.needs_plan else None
-        options = potential_options
-        if len(names) > 1:
-            options = {k: v for k, v in options.items() if k in spec.options}
-        return build_potential(name, task, the_plan, scale=scale, max_return=max_return, predicates=predicates,
-                               **options)
-
-    pot = with_offset(potential_from_spec(potential, build), offset)
+    _check_combination(_names_in(potential), potential_options)
+    recipe = PotentialRecipe(potential, dict(potential_options), scale, max_return, predicates, offset)
+    pot = recipe.build(task, get_plan)
     if plan is not None or plan_file is not None:
         get_plan()  # a given plan is checked against the task (and kept for inspection) even when Φ needs none
-    return PreparedShaping(pot, abstraction=abstraction, gamma=gamma, task=task, plan=plans[0] if plans else None,
-                           zero_terminal=zero_terminal, ignore_unknown_atoms=ignore_unknown_atoms, plans_made=made)
+    prepared = PreparedShaping(pot, abstraction=abstraction, gamma=gamma, task=task,
+                               plan=plans[0] if plans else None, zero_terminal=zero_terminal,
+                               ignore_unknown_atoms=ignore_unknown_atoms, plans_made=made)
+    prepared.recipe = recipe
+    return prepared
+
+
+class PotentialRecipe:
+    """How :func:`prepare_shaping` built a potential from a task and its plan, kept to build it again.
+
+    Knowledge revision (``shape_env(..., revise=...)``) rebuilds the potential for a revised task
+    and its new plan with the same potential name (or combination), options, scale and offset.
+
+    Args:
+        potential: the potential's name, a weighted combination of names, or a Potential object
+            (which cannot be rebuilt: :meth:`build` returns it as it is).
+        options: the potential's options (without ``offset``).
+        scale, max_return: as :func:`prepare_shaping` takes them.
+        predicates: the observed predicates the potential reads.
+        offset: the level c added to the whole potential.
+    """
+
+    def __init__(self, potential: Any, options: dict[str, Any], scale: float | str, max_return: float | None,
+                 predicates: Iterable[str] | None, offset: float) -> None:
+        self.potential = potential
+        self.options = options
+        self.scale = scale
+        self.max_return = max_return
+        self.predicates = predicates
+        self.offset = offset
+
+    @property
+    def rebuildable(self) -> bool:
+        """Whether the potential is made from names (a Potential object given as such cannot be rebuilt)."""
+        names = _names_in(self.potential)
+        return bool(names) and not isinstance(self.potential, Potential) and not (
+            isinstance(self.potential, dict | list | tuple) and _has_objects(self.potential))
+
+    def build(self, task: Task, plan: Plan | Callable[[], Plan] | None) -> Potential:
+        """The potential for ``task`` and ``plan`` (a Plan, or a function giving one when it is needed)."""
+        names = _names_in(self.potential)
+
+        def build_one(name: str) -> Potential:
+            spec = get_potential_spec(name)
+            the_plan = (plan() if callable(plan) else plan) if spec.needs_plan else None
+            options = self.options
+            if len(names) > 1:
+                options = {k: v for k, v in options.items() if k in spec.options}
+            return build_potential(name, task, the_plan, scale=self.scale, max_return=self.max_return,
+                                   predicates=self.predicates, **options)
+
+        return with_offset(potential_from_spec(self.potential, build_one), self.offset)
+
+
+def _has_objects(spec: Any) -> bool:
+    pairs = spec.keys() if isinstance(spec, dict) else (p[1] for p in spec if isinstance(p, tuple | list))
+    return any(isinstance(p, Potential) for p in pairs)
 
 
 def _prepare_episode(
@@ -335,4 +383,4 @@ def potential_from_spec(spec: Any, build: Callable[[str], Potential]) -> Potenti
     return WeightedSum(terms)
 
 
-__all__ = ["PreparedShaping", "prepare_shaping", "potential_from_spec"]
+__all__ = ["PotentialRecipe", "PreparedShaping", "prepare_shaping", "potential_from_spec"]

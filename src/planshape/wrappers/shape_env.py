@@ -12,10 +12,12 @@ import gymnasium as gym
 from planshape.abstraction import Abstraction, AbstractionFn, abstraction_from_spec, abstraction_spec
 from planshape.errors import ConfigurationError
 from planshape.planning.plan import Plan
+from planshape.planning.revision import Revision
 from planshape.planning.task import Task
 from planshape.potentials.base import Potential
 from planshape.potentials.episode import DEFAULT_CACHE_SIZE, ProblemLike
 from planshape.wrappers.prepared import ProblemArg, potential_from_spec, prepare_shaping
+from planshape.wrappers.revising import attach_revision, check_revise, check_switch
 from planshape.wrappers.shape_reward import ShapeReward
 
 
@@ -38,6 +40,9 @@ def shape_env(
     ignore_unknown_atoms: bool = False,
     cache_size: int = DEFAULT_CACHE_SIZE,
     precompute: Iterable[ProblemLike] | None = None,
+    revise: bool | Revision | None = None,
+    switch: str = "episode",
+    revision_log: str | Path | None = None,
     **potential_options: Any,
 ) -> ShapeReward:
     """Shape ``env`` with a potential built from PDDL knowledge.
@@ -82,6 +87,20 @@ def shape_env(
         ignore_unknown_atoms: drop atoms the task does not know instead of raising.
         cache_size: with a problem function, how many distinct problems to keep.
         precompute: with a problem function, problems to plan before the first reset.
+        revise: knowledge revision while learning (docs/knowledge-revision.md): ``None`` (off, the
+            default), ``True`` (``Revision()``'s defaults) or a
+            :class:`~planshape.planning.revision.Revision`. The env then records every step's abstract
+            transition, and at each episode boundary revises the task's static facts from the evidence
+            (under the budget ``attempts``, at most ``max_revisions`` times, ``min_episodes`` apart),
+            replans with ``planner`` and shapes with the revised plan's potential (same name, options,
+            scale and offset). ``info["planshape"]["revision"]`` is the latest event (a dict) or
+            ``None``; ``env.revisions`` holds all; ``env.revision_log(path)`` and
+            ``env.write_revised_problem(path)`` write them. When a revised task has no plan, the last
+            plan's potential is kept, with one warning.
+        switch: with ``revise``, when a new potential takes over: ``"episode"`` (at the next reset) or
+            ``"step"`` (at the step the evidence arrives; F there is γΦ_new(s') − Φ_old(s), dynamic
+            potential-based shaping, Devlin & Kudenko 2012).
+        revision_log: with ``revise``, a file the events are written to (JSON lines, atomically) after each.
         **potential_options: passed to the potential, e.g. ``count_predicates=["taken"]``; an
             option the potential does not take is a ConfigurationError. A combination gives each
             of its potentials the options it takes, and refuses an option none of them takes.
@@ -92,6 +111,9 @@ def shape_env(
     """
     if not isinstance(env, gym.Env):
         raise ConfigurationError(f"env must be a gymnasium.Env, got {type(env).__name__}")
+    revise = _check_revision_args(revise, switch, revision_log, problem, potential)
+    revision = {"revise_arg": revise, "switch": switch, "revision_log": revision_log, "planner": planner,
+                "timeout": timeout}
     if plan is None and precompute is None and not isinstance(domain, Task) and not callable(problem):
         record = _json_record(
             domain=domain, problem=problem, abstraction=abstraction, gamma=gamma, potential=potential,
@@ -99,6 +121,10 @@ def shape_env(
             zero_terminal=zero_terminal, ignore_unknown_atoms=ignore_unknown_atoms, cache_size=cache_size,
             **potential_options,
         )
+        if record is not None and revise is not None:
+            # Revision defaults (revise=True) have a JSON form; a Revision(...) object makes a plain ShapeReward.
+            record = None if revise != Revision() else dict(
+                record, revise=True, switch=switch, revision_log=None if revision_log is None else str(revision_log))
         if record is not None:
             return ShapeRewardFromPDDL(env, **record)
     prepared = prepare_shaping(
@@ -109,7 +135,30 @@ def shape_env(
     )
     # The prepared object is used for this env only, so its potential needs no copy: a
     # Potential object passed here is the env's potential.
-    return prepared._wrap(env, prepared.potential)
+    wrapper = prepared._wrap(env, prepared.potential)
+    if revise is not None:
+        attach_revision(wrapper, prepared, **revision)
+    return wrapper
+
+
+def _check_revision_args(revise: Any, switch: Any, revision_log: Any, problem: Any, potential: Any) -> Any:
+    """The revision arguments checked before anything is read or planned; ``revise`` as a Revision or None."""
+    params = check_revise(revise)
+    check_switch(switch)
+    if revision_log is not None and not isinstance(revision_log, str | Path):
+        raise ConfigurationError(f"revision_log must be a path (str or Path) or None, got {revision_log!r:.80}")
+    if params is None:
+        if switch != "episode" or revision_log is not None:
+            raise ConfigurationError(f"switch={switch!r} and revision_log={revision_log!r} are options of revise=; "
+                                     "pass revise=True (or a Revision) to revise the knowledge")
+        return None
+    if problem is not None and callable(problem) and not isinstance(problem, dict):
+        raise ConfigurationError("revise= needs one fixed task; with a problem function each episode has its own "
+                                 f"knowledge, which is not revised (problem={problem!r:.60})")
+    if isinstance(potential, Potential):
+        raise ConfigurationError("revise= rebuilds the potential for each revised task, so potential must be a name "
+                                 f"or {{name: weight}} of names, not a Potential object ({potential!r:.60})")
+    return params
 
 
 def _json_record(**call: Any) -> dict[str, Any] | None:
@@ -154,9 +203,15 @@ class ShapeRewardFromPDDL(ShapeReward):
 
     def __init__(self, env: gym.Env, domain: str, problem: str | None = None, *,
                  abstraction: str | dict | Abstraction | AbstractionFn, gamma: float, **call: Any) -> None:
+        shaping = {k: v for k, v in call.items() if k not in ("revise", "switch", "revision_log")}
         prepared = prepare_shaping(domain, problem, abstraction=abstraction_from_spec(abstraction), gamma=gamma,
-                                   **call)
+                                   **shaping)
         ShapeReward.__init__(self, env, prepared.potential, **prepared.wrapper_kwargs())
+        if call.get("revise") is not None:
+            attach_revision(self, prepared, _check_revision_args(call["revise"], call.get("switch", "episode"),
+                                                                 call.get("revision_log"), problem, None),
+                            switch=call.get("switch", "episode"), revision_log=call.get("revision_log"),
+                            planner=call.get("planner", "fast-downward-opt"), timeout=call.get("timeout", 60.0))
         # What gymnasium puts in env.spec: the call, not the objects it made.
         self._saved_kwargs = {"domain": domain, "problem": problem, "abstraction": abstraction,
                               "gamma": prepared.gamma, **call}

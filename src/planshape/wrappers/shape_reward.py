@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numbers
 import warnings
+from pathlib import Path
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -312,6 +313,37 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         )
         # The cache's own memories (cleared in place, never replaced), looked up directly in step().
         self._memo, self._memo_items = self._atoms._memo, self._atoms._memo_items
+        #: the knowledge revision (a :class:`~planshape.wrappers.revising.KnowledgeReviser`), or ``None``
+        #: when it is off; ``shape_env(..., revise=...)`` sets it.
+        self.revision: Any = None
+
+    @property
+    def revisions(self) -> tuple:
+        """The :class:`~planshape.planning.revision.RevisionEvent` s of this env, oldest first (``()`` when off)."""
+        return () if self.revision is None else tuple(self.revision.events)
+
+    def _revision_on(self, what: str) -> Any:
+        if self.revision is None:
+            raise ConfigurationError(f"{what} needs knowledge revision: shape the env with shape_env(..., revise=True)")
+        return self.revision
+
+    def revision_log(self, path: str | Path) -> Path:
+        """Write the revision events as JSON lines to ``path`` (atomically); the path is returned.
+
+        Each line is one event as ``info["planshape"]["revision"]`` reports it (see
+        :func:`~planshape.wrappers.revising.event_record`).
+
+        Raises:
+            ConfigurationError: revision is off, or no path is given.
+        """
+        return self._revision_on("revision_log()").write_log(path)
+
+    def write_revised_problem(self, path: str | Path) -> Path:
+        """Write the current (revised) knowledge's problem as PDDL to ``path`` (atomically); the path is returned.
+
+        ``load_task(domain, path)`` reads it back. Raises ConfigurationError when revision is off.
+        """
+        return self._revision_on("write_revised_problem()").write_problem(path)
 
     @property
     def abstract_predicates(self) -> frozenset[str] | None:
@@ -335,6 +367,9 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict]:
         """Reset the env and start a new episode of the potential (Fig. 1's ``last`` = 0)."""
         self._phi = None  # a reset that fails half-way leaves the wrapper needing another
+        revision = self.revision
+        if revision is not None:  # may switch self.potential to a revised plan's
+            revision.boundary(self)
         observation, info = self.env.reset(seed=seed, options=options)
         self.potential.begin_episode(observation, info)
         self.potential.reset()
@@ -344,6 +379,9 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise self._collision(info)
         info = dict(info)
         info[INFO_KEY] = dict(self.potential.info(), potential=phi, abstract_state=z)
+        if revision is not None:
+            revision.start(z)
+            info[INFO_KEY]["revision"] = revision.record
         self._phi = phi
         return observation, info
 
@@ -426,6 +464,9 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             z = self._memo_items[tuple(raw)] if type(raw) is list else self._memo[raw]
         except (KeyError, TypeError):  # not seen yet, or not hashable: the cache's full path
             z = self._atoms(raw)
+        revision = self.revision
+        if revision is not None:  # records (z, z'); with switch="step" it may switch self.potential here, so
+            revision.observe(self, z)  # that F = γΦ_new(s') − Φ_old(s) (dynamic shaping, Devlin & Kudenko 2012)
         potential = self.potential
         phi_next = float(potential(z))
         target = 0.0 if (terminated and self.zero_terminal) else phi_next
@@ -442,6 +483,8 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         facts["shaping"] = shaping
         facts["potential"] = phi_next
         facts["abstract_state"] = z
+        if revision is not None:
+            facts["revision"] = revision.record
         info = info.copy()
         info[INFO_KEY] = facts
         return observation, env_reward + shaping, terminated, truncated, info
