@@ -33,3 +33,20 @@ def test_readme_example_runs(tmp_path, monkeypatch):
     env = namespace["env"]
     _, info = env.reset(seed=0)
     assert info["planshape"]["plan_step"] == 0 and env.plan.length == 16
+
+
+def test_knowledge_revision_example_runs(tmp_path, monkeypatch, capsys):
+    [block] = _python_blocks("knowledge-revision.md")
+    monkeypatch.chdir(tmp_path)  # relative PDDL paths resolve to the shipped files; out/ is written here
+    exec(block, {})
+    out = capsys.readouterr().out
+    assert "episode 2: added next-to(roomb,roome), next-to(roome,roomb); new plan of 14 step(s) by bfs" in out
+    assert "14 [['next-to(roomb,roome)', 'next-to(roome,roomb)']]" in out
+    import json
+
+    from planshape import load_task
+
+    [event] = [json.loads(line) for line in (tmp_path / "out" / "revisions.jsonl").read_text().splitlines()]
+    assert event["plan_length"] == 14
+    task = load_task(DOCS.parent / "pddl" / "flags" / "domain.pddl", tmp_path / "out" / "revised-problem.pddl")
+    assert "next-to(roome,roomb)" in task.init

@@ -382,3 +382,18 @@ def test_log_and_revised_problem_are_written_where_asked(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # nothing in the cwd
     with pytest.raises(ConfigurationError):
         env.revision_log("")
+
+
+def test_a_combination_is_rebuilt_and_the_spec_keeps_revise():
+    env = _corridor(Revision(attempts=20), potential={"plan": 1.0, "goal-count": 0.5})
+    env.reset(seed=0)
+    _run(env, [RIGHT, LEFT] + [LEFT] * 18 + [RIGHT] * 4)
+    env.reset()
+    assert len(env.plan) == 4 and type(env.potential).__name__ == "WeightedSum"
+    assert env.potential(frozenset(["at(c3)"])) == 3.0  # the new plan's step 3, and no goal reached (0.5 * 0)
+    # Files and revise=True have a JSON form: the spec re-makes a revising env.
+    flag = _flag_env("plan-too-long", True, max_steps=50)
+    spec = flag.spec.to_json()
+    assert '"revise": true' in spec
+    again = gym.make(flag.spec)
+    assert again.revision is not None and again.revision.params == Revision()
