@@ -15,6 +15,12 @@ The chunks continue one epsilon schedule over the whole run (``episode_offset`` 
 ``total_episodes``), so without revision (``revision=None``) the run is bit-identical to one
 :func:`run_engine` call of ``episodes`` episodes.
 
+Two choices to know about. Q is carried over as it is when the potential changes (no correction by
+the change of Φ): what the learner learned under the wrong shaping stays, which matters (on
+impossible-transition, SARSA recovers when the door is removed within ~100 episodes, not when it is
+removed after ~1000). A revision whose task has no plan is recorded (``applied=False``, it counts
+towards ``max_revisions``) but the knowledge, plan and shaping stay as they were.
+
 The log's per-episode breakdown is per chunk: a chunk's counts are recorded under its last
 episode (``TransitionLog.first_episode`` is then the last episode of the chunk in which a
 transition was first seen).
