@@ -260,7 +260,8 @@ class PotentialRecipe:
         potential: the potential's name, a weighted combination of names, or a Potential object
             (which cannot be rebuilt: :meth:`build` returns it as it is).
         options: the potential's options (without ``offset``).
-        scale, max_return: as :func:`prepare_shaping` takes them.
+        scale: as :func:`prepare_shaping` takes it.
+        max_return: as :func:`prepare_shaping` takes it.
         predicates: the observed predicates the potential reads.
         offset: the level c added to the whole potential.
     """
