@@ -428,6 +428,28 @@ def kill_tree(pid: int) -> None:
             os.killpg(p, signal.SIGKILL)  # a planner leads its own group, with its own children in it
         with contextlib.suppress(OSError):
             os.kill(p, signal.SIGKILL)
+    # SIGKILL is delivered, not done: a JVM with many threads takes a moment to exit. Wait, so that
+    # when the caller gets its answer, nothing it started still runs (or holds files in its folder).
+    _wait_gone(stopped, timeout=5.0)
+
+
+def _running(pid: int) -> bool:
+    """Whether ``pid`` is a live process (a zombie, dead but not yet reaped, is not)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state not in ("Z", "X")
+
+
+def _wait_gone(pids: Sequence[int], timeout: float) -> None:
+    if not os.path.isdir("/proc"):
+        return
+    deadline = time.monotonic() + timeout
+    left = [p for p in pids if _running(p)]
+    while left and time.monotonic() < deadline:
+        time.sleep(0.01)
+        left = [p for p in left if _running(p)]
 
 
 def _stop(pid: int) -> int:
