@@ -42,6 +42,8 @@ RAY_MAX_RETRIES = 3
 #: How long the driver blocks waiting for Ray results before it lets Python run signal handlers
 #: (Ctrl-C and SIGTERM are only seen between waits).
 _RAY_WAIT_SECONDS = 0.2
+# How often a local map looks for a recorded signal (see _DeferredSignals).
+_POLL_SECONDS = 0.1
 
 
 def available_cpus() -> int:
@@ -168,6 +170,59 @@ def worker_init(parent_pid: int) -> None:
     threading.Thread(target=_watch_parent, args=(0.5,), daemon=True, name="planshape-parent-watch").start()
 
 
+class _DeferredSignals:
+    """SIGINT and SIGTERM recorded while a map waits, then handed to the previous handlers at a safe point.
+
+    A KeyboardInterrupt raised at an arbitrary bytecode can land inside concurrent.futures' (or Ray's)
+    own locking and leave a lock held, and the process then hangs at exit joining the pool's manager
+    thread. So while tasks run, the handlers only record the signal; :meth:`check` (called between
+    waits, at most ``_POLL_SECONDS`` apart) restores the previous handlers and delivers the signal to
+    them, which raise KeyboardInterrupt (or the runner's RunInterrupted) there. Only in the main
+    thread, where Python runs signal handlers.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self._previous: dict[int, Any] = {}
+        self._pending: list[int] = []
+
+    def __enter__(self) -> _DeferredSignals:
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                self._previous[sig] = signal.signal(sig, self._record)
+        return self
+
+    def _record(self, signum: int, frame: Any) -> None:
+        self._pending.append(signum)
+
+    def _restore(self) -> None:
+        previous, self._previous = self._previous, {}
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+    def check(self) -> None:
+        """Deliver a recorded signal to its previous handler (which normally raises)."""
+        if self._pending:
+            self._deliver()
+
+    def _deliver(self) -> None:
+        signum = self._pending.pop(0)
+        handlers = dict(self._previous)
+        self._restore()
+        handler = handlers.get(signum, signal.SIG_DFL)
+        if callable(handler):
+            handler(signum, None)
+        elif handler == signal.SIG_DFL:
+            signal.raise_signal(signum)
+        # SIG_IGN: the signal was to be ignored; carry on without deferral.
+
+    def __exit__(self, exc_type: Any, *exc: object) -> None:
+        if self._pending and self._previous and exc_type is None:
+            self._deliver()  # a signal that came with the last result is not lost
+        self._restore()
+
+
 def _abort_pool(pool: ProcessPoolExecutor) -> None:
     """Cancel pending tasks and stop the workers now (running tasks are lost)."""
     procs = list((getattr(pool, "_processes", None) or {}).values())
@@ -230,15 +285,20 @@ class LocalExecutor(Executor):
                     result = exc
                 yield i, result
             return
+        signals = _DeferredSignals()
         self._pool = ProcessPoolExecutor(max_workers=n, initializer=worker_init, initargs=(os.getpid(),))
         try:
-            index: dict[Future, int] = {self._pool.submit(_call_local, fn, args): i for i, args in enumerate(items)}
-            pending = set(index)
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for f in done:
-                    exc = f.exception()
-                    yield index[f], exc if exc is not None else f.result()
+            with signals:
+                index: dict[Future, int] = {self._pool.submit(_call_local, fn, args): i
+                                            for i, args in enumerate(items)}
+                pending = set(index)
+                while pending:
+                    signals.check()
+                    done, pending = wait(pending, timeout=_POLL_SECONDS, return_when=FIRST_COMPLETED)
+                    for f in done:
+                        exc = f.exception()
+                        yield index[f], exc if exc is not None else f.result()
+                        signals.check()
         except BaseException:
             self.abort()
             raise
