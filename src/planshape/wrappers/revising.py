@@ -197,6 +197,22 @@ class KnowledgeReviser:
         return write_problem(self.task, path)
 
 
+def check_revision_options(revise: Any, switch: Any, revision_log: Any) -> Revision | None:
+    """``revise=``, ``switch=`` and ``revision_log=`` checked together; ``revise`` as a Revision, or None (off).
+
+    Raises:
+        ConfigurationError: a bad value, or ``switch=``/``revision_log=`` given without ``revise=``.
+    """
+    params = check_revise(revise)
+    switch = check_switch(switch)
+    if revision_log is not None and not isinstance(revision_log, str | Path):
+        raise ConfigurationError(f"revision_log must be a path (str or Path) or None, got {revision_log!r:.80}")
+    if params is None and (switch != "episode" or revision_log is not None):
+        raise ConfigurationError(f"switch={switch!r} and revision_log={revision_log!r} are options of revise=; "
+                                 "pass revise=True (or a Revision) to revise the knowledge")
+    return params
+
+
 def attach_revision(wrapper: ShapeReward, prepared: Any, revise_arg: Any, *, switch: str = "episode",
                     revision_log: str | Path | None = None, planner: str = "fast-downward-opt",
                     timeout: float | None = 60.0) -> ShapeReward:
@@ -206,15 +222,10 @@ def attach_revision(wrapper: ShapeReward, prepared: Any, revise_arg: Any, *, swi
         ConfigurationError: revision is asked for a potential it cannot rebuild (a Potential object,
             a problem function), or a bad ``switch``/``revision_log``.
     """
-    params = check_revise(revise_arg)
-    switch = check_switch(switch)
-    if revision_log is not None and not isinstance(revision_log, str | Path):
-        raise ConfigurationError(f"revision_log must be a path (str or Path) or None, got {revision_log!r:.80}")
+    params = check_revision_options(revise_arg, switch, revision_log)
     if params is None:
-        if switch != "episode" or revision_log is not None:
-            raise ConfigurationError(f"switch={switch!r} and revision_log= are options of revise=; pass revise=True "
-                                     "(or a Revision) to revise the knowledge")
         return wrapper
+    switch = check_switch(switch)
     recipe = getattr(prepared, "recipe", None)
     if prepared.task is None or recipe is None:
         raise ConfigurationError("revise= needs one fixed task (a domain and problem, or a Task); with a problem "
@@ -230,4 +241,12 @@ def attach_revision(wrapper: ShapeReward, prepared: Any, revise_arg: Any, *, swi
     return wrapper
 
 
-__all__ = ["KnowledgeReviser", "SWITCHES", "attach_revision", "check_revise", "check_switch", "event_record"]
+__all__ = [
+    "KnowledgeReviser",
+    "SWITCHES",
+    "attach_revision",
+    "check_revise",
+    "check_revision_options",
+    "check_switch",
+    "event_record",
+]

@@ -17,7 +17,7 @@ from planshape.planning.task import Task
 from planshape.potentials.base import Potential
 from planshape.potentials.episode import DEFAULT_CACHE_SIZE, ProblemLike
 from planshape.wrappers.prepared import ProblemArg, potential_from_spec, prepare_shaping
-from planshape.wrappers.revising import attach_revision, check_revise, check_switch
+from planshape.wrappers.revising import attach_revision, check_revision_options
 from planshape.wrappers.shape_reward import ShapeReward
 
 
@@ -143,14 +143,8 @@ def shape_env(
 
 def _check_revision_args(revise: Any, switch: Any, revision_log: Any, problem: Any, potential: Any) -> Any:
     """The revision arguments checked before anything is read or planned; ``revise`` as a Revision or None."""
-    params = check_revise(revise)
-    check_switch(switch)
-    if revision_log is not None and not isinstance(revision_log, str | Path):
-        raise ConfigurationError(f"revision_log must be a path (str or Path) or None, got {revision_log!r:.80}")
+    params = check_revision_options(revise, switch, revision_log)
     if params is None:
-        if switch != "episode" or revision_log is not None:
-            raise ConfigurationError(f"switch={switch!r} and revision_log={revision_log!r} are options of revise=; "
-                                     "pass revise=True (or a Revision) to revise the knowledge")
         return None
     if problem is not None and callable(problem) and not isinstance(problem, dict):
         raise ConfigurationError("revise= needs one fixed task; with a problem function each episode has its own "

@@ -1117,21 +1117,27 @@ def _signals_ignored() -> Iterator[None]:
 
 
 class _NoBar:
+    """What a disabled progress bar does: nothing (the calls of tqdm the commands make)."""
+
     def update(self, n: int = 1) -> None:
+        pass
+
+    def set_postfix_str(self, s: str = "", refresh: bool = True) -> None:
         pass
 
     def close(self) -> None:
         pass
 
 
-def _bar(total: int, initial: int, enabled: bool, desc: str = "reproduce") -> Any:
+def _bar(total: int, initial: int, enabled: bool, desc: str = "reproduce", **options: Any) -> Any:
+    """A tqdm bar of runs on stderr (``options`` go to tqdm), or a :class:`_NoBar` when disabled."""
     if not enabled:
         return _NoBar()
     try:
         from tqdm import tqdm
     except ImportError:  # pragma: no cover - tqdm is a dependency, but a bar is not essential
         return _NoBar()
-    return tqdm(total=total, initial=initial, unit="run", desc=desc, file=sys.stderr)
+    return tqdm(total=total, initial=initial, unit="run", desc=desc, file=sys.stderr, **options)
 
 
 __all__ = [

@@ -58,6 +58,7 @@ from planshape.errors import (
     PlanValidationError,
     UnsolvableError,
 )
+from planshape.experiments.reproduction.runner import _bar, _NoBar
 from planshape.experiments.studies.learning import plan_potential, resolve_env, train_potential
 from planshape.planning import get_backend, load_task, planners, solve
 from planshape.planning.plan import OPTIMAL, Plan
@@ -758,7 +759,7 @@ def compare_problems(
     done_per_problem = [0] * len(pairs)
     finished: list[ProblemResult | None] = [None] * len(pairs)
     next_to_report = 0
-    bar = _bar(len(jobs_list), progress)
+    bar = _bar(len(jobs_list), 0, progress, "compare", mininterval=1.0)
 
     def collect(i: int, value: tuple[CompareRow | None, str, bool | None]) -> None:
         nonlocal next_to_report
@@ -826,17 +827,6 @@ def _problem_result(label: str, pair: tuple[str | Path, str | Path],
     return pr
 
 
-class _NoBar:
-    def update(self, n: int = 1) -> None:
-        pass
-
-    def set_postfix_str(self, s: str = "", refresh: bool = True) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-
 @contextlib.contextmanager
 def _quiet_bar(bar: Any) -> Iterator[None]:
     if isinstance(bar, _NoBar):
@@ -844,14 +834,6 @@ def _quiet_bar(bar: Any) -> Iterator[None]:
         return
     with bar.external_write_mode(file=sys.stdout):
         yield
-
-
-def _bar(total: int, enabled: bool) -> Any:
-    if not enabled:
-        return _NoBar()
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit="run", desc="compare", file=sys.stderr, mininterval=1.0)
 
 
 # ----------------------------------------------------------------------------- learning
