@@ -196,25 +196,31 @@ def _processes_in(folder: Path) -> list[int]:
 
 
 @pytest.fixture(scope="module")
-def sokoban():
-    if not CORPUS.is_dir():
-        pytest.skip("../shared/pddl-corpus is absent")
-    return load_task(CORPUS / "sokoban" / "domain.pddl", CORPUS / "sokoban" / "task01.pddl")
+def hard_task(tmp_path_factory):
+    """A flag task no engine here solves in seconds (300 areas, 150 flags), whatever the machine's speed.
+
+    Sokoban task01 was used before, but on an idle machine pyperplan-opt and LPG solve it in about 2 s.
+    """
+    from planshape.envs.generate import generate_flags_problem
+
+    path = tmp_path_factory.mktemp("hard") / "big.pddl"
+    path.write_text(generate_flags_problem(300, 150, 0))
+    return load_task(FLAGS_DOMAIN, path)
 
 
 # pyperplan-opt ignores UP's time-out and runs in the child itself; ENHSP and LPG are planner processes that
 # UP starts in sessions of their own, out of reach of a signal to the child's process group. None solves
-# sokoban task01 in 2 s (each needs far more here).
+# the hard task in 2 s (measured: each is still searching at 5 s).
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="the leftover check reads /proc")
 @pytest.mark.parametrize("name", ["pyperplan-opt", "enhsp-opt", "lpg"])
-def test_a_time_out_stops_the_engine_and_everything_it_started(sokoban, name, tmp_path, monkeypatch):
+def test_a_time_out_stops_the_engine_and_everything_it_started(hard_task, name, tmp_path, monkeypatch):
     if name not in oneshot_engines():
         pytest.skip(f"{name} is not installed (planners extra)")
     monkeypatch.setattr("tempfile.tempdir", str(tmp_path))  # the private working folders go here
     before = set(descendants(os.getpid()))
     start = time.perf_counter()
     with pytest.raises(PlannerTimeoutError, match="within 2 s"):
-        solve(sokoban, name, timeout=2.0)
+        solve(hard_task, name, timeout=2.0)
     elapsed = time.perf_counter() - start
     assert 2.0 <= elapsed < 2.0 + 3.0
     assert set(descendants(os.getpid())) - before == set()
