@@ -23,12 +23,20 @@ from planshape.errors import ConfigurationError
 from planshape.planning.backends import solve
 from planshape.planning.plan import Plan, make_plan
 from planshape.planning.readers import ProblemSpec, load_task
+from planshape.planning.revision import Revision, replan
 from planshape.planning.task import Task
 from planshape.potentials.base import Potential, WeightedSum
 from planshape.potentials.episode import DEFAULT_CACHE_SIZE, EpisodePotential, ProblemLike
 from planshape.potentials.registry import build_potential, check_offset, get_potential_spec, with_offset
 from planshape.potentials.registry import potential_options as options_of
 from planshape.wrappers.shape_reward import ShapeReward, check_gamma
+
+#: How :meth:`PreparedShaping.wrap` checks ``revise=`` (``"check"``, shape_env's own check) and attaches a
+#: reviser (``"attach"``, :func:`planshape.wrappers.revising.attach_revision`). planshape.wrappers.shape_env,
+#: above this module and planshape.wrappers.revising, fills it in when it is imported (and importing this
+#: module imports the planshape.wrappers package, hence shape_env). This module cannot import revising:
+#: revising refers to PotentialRecipe (for type checking), and tests/test_layering.py forbids import cycles.
+_REVISION_HOOKS: dict[str, Callable[..., Any]] = {}
 
 #: What ``problem`` may be: a file, PDDL text, a spec, or a function of the episode's start.
 ProblemArg = str | Path | ProblemSpec | Mapping[str, Any] | Callable[[Any, Mapping[str, Any]], ProblemLike] | None
@@ -52,10 +60,13 @@ class PreparedShaping:
         zero_terminal: Φ = 0 at terminal states (see :class:`ShapeReward`).
         ignore_unknown_atoms: drop atoms the task does not know instead of raising.
         plans_made: planner runs made while preparing (for inspection).
+        planner: the planner backend knowledge revision replans with (:func:`prepare_shaping`'s).
+        timeout: its time-out in seconds.
 
     Attributes:
         potential: the potential each env gets a copy of (never stepped itself).
-        abstraction, gamma, task, plan, zero_terminal, ignore_unknown_atoms, plans_made: as given.
+        abstraction, gamma, task, plan, zero_terminal, ignore_unknown_atoms, plans_made, planner, timeout:
+            as given.
         wrapped: how many envs this object (this copy of it, in a worker) has wrapped.
     """
 
@@ -70,6 +81,8 @@ class PreparedShaping:
         zero_terminal: bool = True,
         ignore_unknown_atoms: bool = False,
         plans_made: int = 0,
+        planner: str = "fast-downward-opt",
+        timeout: float | None = 60.0,
     ) -> None:
         if not isinstance(potential, Potential):
             raise ConfigurationError(f"potential must be a planshape Potential, got {potential!r}")
@@ -82,7 +95,12 @@ class PreparedShaping:
         self.zero_terminal = bool(zero_terminal)
         self.ignore_unknown_atoms = bool(ignore_unknown_atoms)
         self.plans_made = int(plans_made)
+        self.planner = planner
+        self.timeout = timeout
         self.wrapped = 0
+        # The plan revision starts from when the potential was built without one (e.g. "goal-count"):
+        # planned at the first wrap(revise=...) and kept, so that the other envs do not plan it again.
+        self._revision_plan: Plan | None = None
         #: how the potential was built (a :class:`PotentialRecipe`), for rebuilding it for a revised task;
         #: ``None`` when it was not built by :func:`prepare_shaping` from a fixed task.
         self.recipe: PotentialRecipe | None = None
@@ -103,13 +121,70 @@ class PreparedShaping:
             pot.hits = pot.misses = pot.plans_made = 0
         return pot
 
-    def wrap(self, env: gym.Env) -> ShapeReward:
+    def wrap(self, env: gym.Env, *, revise: bool | Revision | None = None, switch: str = "episode",
+             revision_log: str | Path | None = None) -> ShapeReward:
         """Shape ``env`` with its own copy of the potential; nothing is read or planned.
 
+        With ``revise`` (knowledge revision while learning, docs/knowledge-revision.md) the env also
+        gets its own :class:`~planshape.wrappers.revising.KnowledgeReviser`, replanning with the
+        ``planner`` and ``timeout`` :func:`prepare_shaping` was given. Each env revises from its own
+        experience only: the transitions one env sees never reach another env's reviser (evidence is
+        not pooled across envs), so envs of a vector env may revise at different episodes, or not at
+        all, and each may end with a different task and plan. A revision replans, in the process the
+        env steps in (a vector-env worker).
+
+        Args:
+            env: a gymnasium env.
+            revise: ``None`` (off, the default), ``True`` (``Revision()``'s defaults) or a
+                :class:`~planshape.planning.revision.Revision`, as :func:`planshape.shape_env` takes it.
+            switch: with ``revise``, ``"episode"`` or ``"step"`` (see :func:`planshape.shape_env`).
+            revision_log: with ``revise``, the file this env's events are written to (JSON lines). The
+                path is this call's: give each env its own (e.g. ``f"revisions-{i}.jsonl"``), since envs
+                given one path would overwrite each other's log.
+
         Raises:
-            ConfigurationError: ``env`` is not a gymnasium env.
+            ConfigurationError: ``env`` is not a gymnasium env; a bad ``revise``, ``switch`` or
+                ``revision_log``; or ``revise`` for shaping that cannot be revised (a problem function,
+                or a Potential object as the potential). Checked before the env is wrapped.
+            PlanningError: with ``revise``, a potential built without a plan (e.g. ``"goal-count"``)
+                needs one to revise from; the first such ``wrap`` plans it (once per process, see
+                :meth:`revision_plan`), and that run failed.
         """
-        return self._wrap(env, self.new_potential())
+        params = self._check_revision(revise, switch, revision_log)
+        wrapper = self._wrap(env, self.new_potential())
+        if params is not None:
+            source = _RevisionSource(self.task, self.recipe, self.revision_plan())
+            _REVISION_HOOKS["attach"](wrapper, source, params, switch=switch, revision_log=revision_log,
+                                      planner=self.planner, timeout=self.timeout)
+        return wrapper
+
+    def revision_plan(self) -> Plan:
+        """The plan knowledge revision starts from: :attr:`plan`, or one planned now (once) when there is none.
+
+        A potential that needs no plan (``"goal-count"``) is built without one; revision needs one, so the
+        first ``wrap(revise=...)`` plans the task with :attr:`planner` and keeps the plan. Call this before
+        sending the object to vector-env workers so that no worker plans it.
+
+        Raises:
+            ConfigurationError: the object has no fixed task to plan (a potential that follows the episode).
+            PlanningError: the planner failed.
+        """
+        if self.plan is not None:
+            return self.plan
+        if self.task is None:
+            raise ConfigurationError("revision needs one fixed task; this shaping follows the episode's problem")
+        if self._revision_plan is None:
+            self._revision_plan = replan(self.task, self.planner, self.timeout)
+        return self._revision_plan
+
+    def _check_revision(self, revise: Any, switch: Any, revision_log: Any) -> Revision | None:
+        # shape_env's own check, given what this object was prepared from, so that wrap() refuses
+        # exactly what shape_env(..., revise=...) refuses.
+        problem = self.potential.problem_fn if isinstance(self.potential, EpisodePotential) else None
+        # Without a recipe (an object made by hand, not by prepare_shaping) the potential cannot be rebuilt:
+        # it is refused as the Potential object it is.
+        potential = self.recipe.potential if self.recipe is not None else self.potential
+        return _REVISION_HOOKS["check"](revise, switch, revision_log, problem, potential)
 
     def _wrap(self, env: gym.Env, potential: Potential) -> ShapeReward:
         # shape_env hands its one-shot object's own potential here (so a Potential object
@@ -245,9 +320,21 @@ def prepare_shaping(
         get_plan()  # a given plan is checked against the task (and kept for inspection) even when Φ needs none
     prepared = PreparedShaping(pot, abstraction=abstraction, gamma=gamma, task=task,
                                plan=plans[0] if plans else None, zero_terminal=zero_terminal,
-                               ignore_unknown_atoms=ignore_unknown_atoms, plans_made=made)
+                               ignore_unknown_atoms=ignore_unknown_atoms, plans_made=made, planner=planner,
+                               timeout=timeout)
     prepared.recipe = recipe
     return prepared
+
+
+class _RevisionSource:
+    """What :func:`~planshape.wrappers.revising.attach_revision` reads of a prepared shaping.
+
+    The task, the recipe and the plan revision starts from (:meth:`PreparedShaping.revision_plan`,
+    which may differ from the ``plan`` the env is shaped with: ``None`` for a potential that needs none).
+    """
+
+    def __init__(self, task: Task | None, recipe: PotentialRecipe | None, plan: Plan) -> None:
+        self.task, self.recipe, self.plan = task, recipe, plan
 
 
 class PotentialRecipe:
@@ -299,7 +386,10 @@ class PotentialRecipe:
 
 
 def _has_objects(spec: Any) -> bool:
-    pairs = spec.keys() if isinstance(spec, dict) else (p[1] for p in spec if isinstance(p, tuple | list))
+    """Whether a weighted combination holds a Potential object (which cannot be rebuilt)."""
+    # Malformed pairs are potential_from_spec's to refuse, with its message: skipped here.
+    pairs = spec.keys() if isinstance(spec, dict) else (
+        p[1] for p in spec if isinstance(p, tuple | list) and len(p) == 2)
     return any(isinstance(p, Potential) for p in pairs)
 
 
@@ -330,7 +420,8 @@ def _prepare_episode(
     if precompute is not None:
         pot.precompute(precompute)
     return PreparedShaping(pot, abstraction=abstraction, gamma=gamma, zero_terminal=zero_terminal,
-                           ignore_unknown_atoms=ignore_unknown_atoms, plans_made=pot.plans_made)
+                           ignore_unknown_atoms=ignore_unknown_atoms, plans_made=pot.plans_made, planner=planner,
+                           timeout=timeout)
 
 
 def _check_combination(names: set[str], options: Mapping[str, Any]) -> None:
