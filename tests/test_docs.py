@@ -50,3 +50,16 @@ def test_knowledge_revision_example_runs(tmp_path, monkeypatch, capsys):
     assert event["plan_length"] == 14
     task = load_task(DOCS.parent / "pddl" / "flags" / "domain.pddl", tmp_path / "out" / "revised-problem.pddl")
     assert "next-to(roome,roomb)" in task.init
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_revision_in_several_envs_example_runs(tmp_path, monkeypatch, capsys):
+    pytest.importorskip("stable_baselines3")
+    page = (DOCS / "episode-problems.md").read_text()
+    [(block, expected)] = re.findall(r"```python\n([^`]*?revise=.*?)```\n\n```text\n(.*?)```", page, flags=re.S)
+    monkeypatch.chdir(tmp_path)  # relative PDDL paths resolve to the shipped files; out/ is written here
+    exec(block, {})
+    out = capsys.readouterr().out
+    assert out == expected
+    logs = sorted(p.name for p in (tmp_path / "out").iterdir())
+    assert logs == [f"revisions-{i}.jsonl" for i in range(4)]  # one log per env

@@ -164,6 +164,7 @@ def test_sync_vector_env_returns_the_revision_in_its_infos(maze_prepared, door_w
         # Episodes end at the door step, so the next step resets: the boundary where revision happens.
         return maze_prepared.wrap(gym.make(PAIR.env_id, max_episode_steps=len(door_walk)), revise=True)
 
+    # Env 0 revises: gymnasium merges its event first, then the others' None (the other order fails, see below).
     vec = gym.vector.SyncVectorEnv([make] * n)
     _, infos = vec.reset(seed=0)
     assert list(infos["planshape"]["revision"]) == [None] * n

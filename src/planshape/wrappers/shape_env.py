@@ -52,7 +52,8 @@ def shape_env(
     the potential is not copied (a Potential object given here is ``env.potential``; see
     :func:`~planshape.wrappers.prepared.prepare_shaping`, which also documents every
     argument). For several envs (vector envs), call ``prepare_shaping`` once and ``wrap``
-    each env, so the PDDL is read and planned once.
+    each env, so the PDDL is read and planned once; ``wrap(env, revise=...)`` gives each env a
+    reviser of its own (see :meth:`~planshape.wrappers.prepared.PreparedShaping.wrap`).
 
     The knowledge: ``domain`` and ``problem`` as files or PDDL text (``problem`` also a
     :class:`~planshape.planning.readers.ProblemSpec`); or ``domain`` a loaded
