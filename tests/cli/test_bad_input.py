@@ -147,6 +147,12 @@ CASES = [
     ("show-plan-out-is-dir", "show plan {D} {P} --plan-file {FIG5} --out {PNG_DIR}"),
     ("show-plan-not-png", "show plan {D} {P} --plan-file {FIG5} --out {D}"),
     ("show-plan-per-row-one", "show plan {D} {P} --plan-file {FIG5} --per-row 1 --out {OUT}.png"),
+    ("show-knowledge-not-png", "show knowledge --out {OUT}.jpg"),
+    ("show-knowledge-missing-revised", "show knowledge --revised {DIR}/no-such.pddl --out {OUT}.png"),
+    ("show-knowledge-revised-is-domain", "show knowledge --revised {D} --out {OUT}.png"),
+    ("show-knowledge-revise-and-revised", "show knowledge --revise --revised {P} --out {OUT}.png"),
+    ("show-knowledge-revise-zero-episodes", "show knowledge --revise --episodes 0 --out {OUT}.png"),
+    ("show-knowledge-revise-with-map", "show knowledge --map correct --revise --out {OUT}.png"),
     # planners (takes no options) and the global parser
     ("planners-extra-argument", "planners --bogus"),
     ("unknown-command", "no-such-command"),
