@@ -100,8 +100,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 #: ``show knowledge --revise``: episodes of the run by default (SARSA revises both pairs within 100).
 REVISE_EPISODES = 2000
-#: ``show knowledge --revise``: episodes per chunk (a revision takes effect at a chunk's end).
-REVISE_CHUNK = 50
 #: ``show knowledge --revise``: time steps in a plan state before its expected move counts as refuted.
 REVISE_ATTEMPTS = 200
 
@@ -292,7 +290,7 @@ def run_knowledge(args: argparse.Namespace) -> int:
         assert pair is not None  # --revise with --map was refused above
         episodes = REVISE_EPISODES if args.episodes is None else args.episodes
         seed = 0 if args.seed is None else args.seed
-        run = run_with_revision(pair.name, Learner("sarsa"), episodes, rng=seed, chunk=REVISE_CHUNK,
+        run = run_with_revision(pair.name, Learner("sarsa"), episodes, rng=seed,
                                 revision=Revision(attempts=REVISE_ATTEMPTS), planner=args.planner or "bfs",
                                 timeout=args.timeout)
         after = run.task

@@ -710,9 +710,12 @@ def _run_kernel(
     count,
     trans,
     z_steps,
+    stop_count,
+    stop_steps,
 ):  # pragma: no cover - compiled
     # next_cell and q are flat (cell * n_actions + a, s * n_actions + a); trans is flat
-    # (z * n_abstract + z'), written only when count is set.
+    # (z * n_abstract + z'), written only when count is set. With stop_count / stop_steps > 0
+    # the call ends after the episode in which a count reached one of them (new evidence).
     n_episodes = epsilons.shape[0]
     n_z = z_steps.shape[0]
     ties = np.empty(n_actions, dtype=np.int64)
@@ -721,6 +724,8 @@ def _run_kernel(
     for m in range(1, n_masks):
         popcount[m] = popcount[m >> 1] + (m & 1)
 
+    evidence = False
+    done = n_episodes
     for ep in range(n_episodes):
         eps = epsilons[ep]
         record = ep < record_episodes
@@ -768,8 +773,12 @@ def _run_kernel(
                 visited_z[_ix(z2)] = True
             if count:
                 z_steps[_ix(z)] += 1
+                if z_steps[_ix(z)] == stop_steps:
+                    evidence = True
                 if z2 != z:
                     trans[_ix(z * n_z + z2)] += 1
+                    if trans[_ix(z * n_z + z2)] == stop_count:
+                        evidence = True
             truncated = t >= max_steps
             sa = _ix(b + a)
             if dyna:
@@ -815,7 +824,10 @@ def _run_kernel(
         flags_out[ep] = popcount[_ix(mask)]
         steps_out[ep] = t
         truncated_out[ep] = not terminated
-    return n_seen
+        if evidence:
+            done = ep + 1
+            break
+    return n_seen, done
 
 
 # --------------------------------------------------------------------------------------------
@@ -835,6 +847,8 @@ def run_engine(
     count_transitions: bool = False,
     episode_offset: int = 0,
     total_episodes: int | None = None,
+    counts: tuple[np.ndarray, np.ndarray] | None = None,
+    stop_at: tuple[int, int] | None = None,
 ) -> EngineResult:
     """Run one learning run (or a chunk of one) in compiled code.
 
@@ -861,6 +875,16 @@ def run_engine(
             run made in one call. Ignored (must be 0) with an explicit schedule.
         total_episodes: the length of the whole run's schedule (default: ``episode_offset +
             episodes``, which with ``episode_offset=0`` is the call's own length, as before).
+        counts: ``(transitions, z_steps)`` arrays (``int64[n_abstract, n_abstract]`` and
+            ``int64[n_abstract]``, C-contiguous) to add this call's counts to, instead of fresh
+            zeros: the counts of a whole run made in calls. Implies ``count_transitions``; the
+            result's ``transitions`` and ``z_steps`` are these arrays.
+        stop_at: ``(min_count, attempts)``: end the call after the first episode in which a change
+            ``z -> z'`` reaches ``min_count`` in the counts, or the steps in some ``z`` reach
+            ``attempts`` (the moments new evidence for knowledge revision arrives; 0 turns either
+            off). The result then holds the episodes run, fewer than asked; a next call with the
+            state, the generator and the rest of the schedule continues the run bit-identically.
+            Implies ``count_transitions``.
 
     Returns:
         An :class:`EngineResult`.
@@ -901,72 +925,104 @@ def run_engine(
     entries = np.zeros(world.n_abstract if rec else 0, dtype=np.int64)
     visited_s = np.zeros(world.n_states if rec else 0, dtype=np.bool_)
     visited_z = np.zeros(world.n_abstract if rec else 0, dtype=np.bool_)
-    count = bool(count_transitions)
+    count = bool(count_transitions) or counts is not None or stop_at is not None
     n_z = world.n_abstract
-    trans = np.zeros(n_z * n_z if count else 0, dtype=np.int64)
-    z_steps = np.zeros(n_z if count else 0, dtype=np.int64)
+    if counts is None:
+        trans = np.zeros(n_z * n_z if count else 0, dtype=np.int64)
+        z_steps = np.zeros(n_z if count else 0, dtype=np.int64)
+    else:
+        trans, z_steps = _check_counts(counts, n_z)
+    stop_count, stop_steps = _check_stop(stop_at)
     pcg = _pcg_state(rng)
-    state.n_seen = int(
-        _run_kernel(
-            dyna,
-            world.next_cell.reshape(-1),
-            world.flag_of_cell,
-            world.area_of_cell,
-            np.int64(world.start_cell),
-            np.int64(world.goal_cell),
-            np.int64(world.n_flags),
-            np.int64(world.max_episode_steps),
-            plan,
-            float(shaping.plan_weight),
-            bool(shaping.strict),
-            use_plan,
-            static,
-            float(shaping.gamma),
-            bool(shaping.zero_terminal),
-            float(learner.alpha),
-            float(learner.gamma),
-            epsilons,
-            np.int64(learner.planning_steps if dyna else 0),
-            learner.tie_break == "random",
-            rng,
-            pcg,
-            np.int64(rec),
-            np.int64(world.n_actions),
-            state.q.reshape(-1),
-            state.max_table,
-            state.model,
-            state.model_index,
-            np.int64(state.n_seen),
-            env_ret,
-            shaped_ret,
-            flags,
-            steps,
-            truncated,
-            entries,
-            visited_s,
-            visited_z,
-            count,
-            trans,
-            z_steps,
-        )
+    n_seen, done = _run_kernel(
+        dyna,
+        world.next_cell.reshape(-1),
+        world.flag_of_cell,
+        world.area_of_cell,
+        np.int64(world.start_cell),
+        np.int64(world.goal_cell),
+        np.int64(world.n_flags),
+        np.int64(world.max_episode_steps),
+        plan,
+        float(shaping.plan_weight),
+        bool(shaping.strict),
+        use_plan,
+        static,
+        float(shaping.gamma),
+        bool(shaping.zero_terminal),
+        float(learner.alpha),
+        float(learner.gamma),
+        epsilons,
+        np.int64(learner.planning_steps if dyna else 0),
+        learner.tie_break == "random",
+        rng,
+        pcg,
+        np.int64(rec),
+        np.int64(world.n_actions),
+        state.q.reshape(-1),
+        state.max_table,
+        state.model,
+        state.model_index,
+        np.int64(state.n_seen),
+        env_ret,
+        shaped_ret,
+        flags,
+        steps,
+        truncated,
+        entries,
+        visited_s,
+        visited_z,
+        count,
+        trans,
+        z_steps,
+        np.int64(stop_count),
+        np.int64(stop_steps),
     )
+    state.n_seen = int(n_seen)
     _pcg_write_back(rng, pcg)
+    n = int(done)
     visits = None
     if rec:
         visits = VisitRecord(
             episodes=min(rec, n), entries=entries, visited_states=visited_s, visited_abstract=visited_z
         )
     return EngineResult(
-        env_return=env_ret,
-        shaped_return=shaped_ret,
-        flags=flags,
-        steps=steps,
-        truncated=truncated,
+        env_return=env_ret[:n],
+        shaped_return=shaped_ret[:n],
+        flags=flags[:n],
+        steps=steps[:n],
+        truncated=truncated[:n],
         state=state,
         visits=visits,
         transitions=trans.reshape(n_z, n_z) if count else None,
         z_steps=z_steps if count else None,
     )
+
+
+def _check_counts(counts: Any, n_z: int) -> tuple[np.ndarray, np.ndarray]:
+    # The kernel adds to flat views: a copy (wrong dtype or layout) would leave the caller's arrays unchanged.
+    try:
+        trans, z_steps = counts
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"counts must be a pair (transitions, z_steps), got {counts!r:.80}") from None
+    for name, a, shape in (("transitions", trans, (n_z, n_z)), ("z_steps", z_steps, (n_z,))):
+        if not isinstance(a, np.ndarray) or a.dtype != np.int64 or a.shape != shape or not a.flags.c_contiguous:
+            got = f"{a.dtype} {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
+            raise ConfigurationError(f"counts: {name} must be a C-contiguous int64 array of shape {shape}, got {got}")
+    return trans.reshape(-1), z_steps
+
+
+def _check_stop(stop_at: Any) -> tuple[int, int]:
+    if stop_at is None:
+        return 0, 0
+    try:
+        min_count, attempts = stop_at
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"stop_at must be a pair (min_count, attempts), got {stop_at!r:.80}") from None
+    for v in (min_count, attempts):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 0:
+            raise ConfigurationError(f"stop_at must hold two non-negative ints, got {stop_at!r}")
+    return int(min_count), int(attempts)
 
 
 def _schedule(episodes: int, learner: Learner, offset: int, total: int | None) -> np.ndarray:

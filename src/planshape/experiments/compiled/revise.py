@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from planshape.agents.common import epsilon_array
 from planshape.envs import ABSTRACT_PREDICATES, MAX_RETURN, get_pair, load_map
 from planshape.errors import ConfigurationError
 from planshape.experiments.compiled.engine import EngineResult, EngineState, Learner, Shaping, World, run_engine
@@ -160,6 +161,8 @@ class RevisionRun:
         task: the knowledge at the end.
         plan: the plan at the end.
         log: the transition log at the end.
+        final_log: with ``final_window``, the transitions of the last ``final_window`` episodes
+            (recorded under the last episode); else ``None``.
     """
 
     result: EngineResult
@@ -167,6 +170,7 @@ class RevisionRun:
     task: Task = field(repr=False)
     plan: Plan = field(repr=False)
     log: TransitionLog = field(repr=False)
+    final_log: TransitionLog | None = field(default=None, repr=False)
 
 
 def run_with_revision(
@@ -175,7 +179,7 @@ def run_with_revision(
     episodes: int,
     rng: np.random.Generator | int,
     *,
-    chunk: int = DEFAULT_CHUNK,
+    chunk: int | None = None,
     revision: Revision | None = DEFAULT_REVISION,
     planner: str = "bfs",
     potential: str = "plan",
@@ -186,17 +190,25 @@ def run_with_revision(
     timeout: float | None = 60.0,
     cache: dict | None = None,
     knowledge: tuple[Task, Plan] | None = None,
+    final_window: int | None = None,
 ) -> RevisionRun:
-    """Run ``learner`` on ``pair`` for ``episodes`` episodes in chunks, revising the knowledge between them.
+    """Run ``learner`` on ``pair`` for ``episodes`` episodes, revising the knowledge at episode boundaries.
+
+    With ``chunk=None`` (the default) the boundaries are the generic path's: the engine runs until
+    the episode in which new evidence arrives (a change ``z -> z'`` seen ``revision.min_count``
+    times, or ``revision.attempts`` steps in some ``z``), and the knowledge is revised after it,
+    exactly as ``shape_env(..., revise=revision)`` does per episode (the differential test compares
+    the two). With ``chunk=N`` the knowledge is revised only every ``N`` episodes (fewer checks, later
+    revisions).
 
     Args:
         pair: a pair of :data:`planshape.envs.PAIRS` (its world and its knowledge).
         learner: the engine learner (its ``gamma`` is also the shaping's, as in the reproduction).
         episodes: episodes of the whole run.
         rng: a generator (it advances) or a seed.
-        chunk: episodes per chunk; revisions take effect at the boundaries.
+        chunk: ``None`` (revise after any episode with new evidence) or episodes between two checks.
         revision: the :class:`~planshape.planning.revision.Revision` parameters, or ``None`` for no
-            revision (the same chunked run, bit-identical to one engine call).
+            revision (one run, bit-identical to one engine call).
         planner: the planner of the initial plan (when the pair has no plan file) and of every replan.
         potential: the registered potential over the plan (``"plan"``: Fig. 1).
         scale: the potential's scale ω (1 in the headline configs: plan steps).
@@ -207,13 +219,21 @@ def run_with_revision(
         cache: plans by revised init, shared by the caller across runs (see
             :func:`~planshape.planning.revision.replan`); ``None``: one per run.
         knowledge: ``(task, plan)`` to start from instead of :func:`pair_knowledge`.
+        final_window: record the last this-many episodes' transitions in ``RevisionRun.final_log``
+            too (what the learnt behaviour does, e.g. whether its route uses an added door); the run
+            is the same with or without.
 
     Returns:
         a :class:`RevisionRun`.
     """
-    for name, v in (("episodes", episodes), ("chunk", chunk)):
+    if final_window is not None and (isinstance(final_window, bool) or not isinstance(final_window, int)
+                                     or not 1 <= final_window <= episodes):
+        raise ConfigurationError(f"final_window must be None or an int in [1, {episodes}], got {final_window!r}")
+    for name, v in (("episodes", episodes), ("chunk", 1 if chunk is None else chunk)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
             raise ConfigurationError(f"{name} must be a positive int, got {v!r}")
+    if revision is not None and not isinstance(revision, Revision):
+        raise ConfigurationError(f"revision must be a Revision or None, got {revision!r:.80}")
     p = get_pair(pair)
     flag_map = load_map(p.map_name)
     world = World.from_env(flag_map, max_episode_steps=max_episode_steps)
@@ -227,7 +247,8 @@ def run_with_revision(
 
     shaping = tables(task, plan)
     rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
-    state: EngineState | None = None
+    epsilons = epsilon_array(int(episodes), learner.eps_start, learner.eps_end)
+    state = EngineState.fresh(world, with_model=learner.kind == "dyna_q", q_init=learner.q_init)
     log = TransitionLog(ABSTRACT_PREDICATES)
     n_z = world.n_abstract
     trans = np.zeros((n_z, n_z), dtype=np.int64)
@@ -235,28 +256,58 @@ def run_with_revision(
     parts: list[EngineResult] = []
     events: list[RevisionRecord] = []
     history: list[RevisionEvent] = []
+    # KnowledgeReviser's rule: revise at a boundary only when evidence arrived since the last look
+    # (or a new plan came, whose states may have used up their budget already); a boundary within
+    # min_episodes of the last revision keeps the evidence waiting.
+    pending = False
     start = 0
+    # The final window starts at a call boundary (bit-identical: a call ends after any episode), so
+    # its counts are the difference of the counts there and at the end.
+    final_start = None if final_window is None else int(episodes) - final_window
+    at_final: tuple[np.ndarray, np.ndarray] | None = None
     while start < episodes:
-        n = min(int(chunk), int(episodes) - start)
-        res = run_engine(world, shaping, learner, n, rng, state=state, count_transitions=True,
-                         episode_offset=start, total_episodes=int(episodes))
+        if start == final_start:
+            at_final = (trans.copy(), z_steps.copy())
+        if revision is not None and pending and start > 0 and (chunk is None or start % chunk == 0):
+            e = start - 1
+            if len(history) >= revision.max_revisions:
+                pending = False
+            elif not history or e - history[-1].episode >= revision.min_episodes:
+                pending = False
+                event = revise(task, log, plan, revision, history=history, episode=e, planner=planner,
+                               timeout=timeout, cache=cache, predicates=ABSTRACT_PREDICATES)
+                if event is not None:
+                    history.append(event)
+                    applied = event.plan is not None
+                    events.append(RevisionRecord(start, event, applied))
+                    if applied:
+                        task, plan = event.task, event.plan
+                        shaping = tables(task, plan)
+                        state.max_table[:] = 0.0  # Fig. 1's memory restarts with the new plan
+                        pending = True
+        n = int(episodes) - start
+        stop = None
+        if revision is not None and len(history) < revision.max_revisions:
+            if chunk is not None:
+                n = min(n, int(chunk) - start % int(chunk))
+            else:
+                stop = (revision.min_count, revision.attempts)
+                if pending:  # the next boundary at which the waiting evidence may be used
+                    n = min(n, max(1, history[-1].episode + revision.min_episodes + 1 - start))
+        if final_start is not None and start < final_start:
+            n = min(n, final_start - start)
+        before = (trans.copy(), z_steps.copy()) if revision is not None else None
+        res = run_engine(world, shaping, learner, epsilons[start:start + n], rng, state=state,
+                         counts=(trans, z_steps), stop_at=stop)
         state = res.state
         parts.append(res)
-        trans += res.transitions
-        z_steps += res.z_steps
-        end = start + n
-        if revision is not None and end < episodes:
-            log_from_counts(res.transitions, res.z_steps, atoms, end - 1, log)
-            event = revise(task, log, plan, revision, history=history, episode=end - 1, planner=planner,
-                           timeout=timeout, cache=cache, predicates=ABSTRACT_PREDICATES)
-            if event is not None:
-                history.append(event)
-                applied = event.plan is not None
-                events.append(RevisionRecord(end, event, applied))
-                if applied:
-                    task, plan = event.task, event.plan
-                    shaping = tables(task, plan)
-                    state.max_table[:] = 0.0  # Fig. 1's memory restarts with the new plan
+        end = start + len(res.steps)
+        if before is not None:
+            d_trans, d_steps = trans - before[0], z_steps - before[1]
+            log_from_counts(d_trans, d_steps, atoms, end - 1, log)
+            m, k = revision.min_count, revision.attempts
+            crossed = ((before[0] < m) & (trans >= m)).any() or ((before[1] < k) & (z_steps >= k)).any()
+            pending = pending or bool(crossed)
         start = end
     result = EngineResult(
         env_return=np.concatenate([r.env_return for r in parts]),
@@ -268,7 +319,10 @@ def run_with_revision(
         transitions=trans,
         z_steps=z_steps,
     )
-    return RevisionRun(result, events, task, plan, log)
+    final_log = None
+    if at_final is not None:
+        final_log = log_from_counts(trans - at_final[0], z_steps - at_final[1], atoms, int(episodes) - 1)
+    return RevisionRun(result, events, task, plan, log, final_log)
 
 
 __all__ = [
