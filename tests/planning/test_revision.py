@@ -10,9 +10,11 @@ from planshape.errors import ConfigurationError
 from planshape.planning import get_backend, load_task, solve
 from planshape.planning.revision import (
     DEFAULT_ATTEMPTS,
+    EndStats,
     Revision,
     TransitionLog,
     explain,
+    goal_proposals,
     problem_text,
     proposals,
     refuted,
@@ -359,3 +361,126 @@ def test_a_change_two_fact_sets_explain_is_ambiguous_and_not_added():
     assert revise(task, log, plan) is None  # nothing to add: which fact is missing is not known
     found = proposals(task, log, plan)
     assert found["ambiguous"] == [(z("at(c0)"), z("at(c2)"))] and not found["add"] and not found["unexplained"]
+
+
+# ----------------------------------------------------------------------------- goal revision
+
+
+@pytest.fixture(scope="module")
+def missing_goal():
+    """missing-goal knowledge: the correct problem whose goal lacks taken(flagb)."""
+    return load_task(FLAGS / "domain.pddl", FLAGS / "problem-missing-goal.pddl")
+
+
+FLAG_OBSERVED = ("robot-in", "taken")
+GOALS = Revision(goals=True)
+
+
+def _end(*flags, area="roomd"):
+    return z(f"robot-in({area})", *(f"taken(flag{f})" for f in flags))
+
+
+def test_log_records_terminal_states_apart_from_steps(correct):
+    log = TransitionLog(FLAG_OBSERVED)
+    log.record_end(3, ["(robot-in roomD)", "taken(flagA)", "next-to(halla,hallb)"], 2.0)  # restricted, any spelling
+    log.record_end(1, _end("a"), 1.0, count=2)
+    log.record_end(5, _end("a"), 4)
+    assert log.ends() == {_end("a"): EndStats(count=4, min_return=1.0, max_return=4.0, first_episode=1)}
+    assert len(log) == 0 and log.episodes == [] and log.last_episode is None  # no time steps
+    for bad in ({"episode": -1}, {"count": 0}, {"env_return": float("nan")}, {"env_return": "1"}):
+        args = {"episode": 0, "z": _end(), "env_return": 1.0, **bad}
+        with pytest.raises(ConfigurationError):
+            log.record_end(**args)
+
+
+def test_a_goal_atom_is_proposed_when_every_pair_says_higher(missing_goal):
+    log = TransitionLog(FLAG_OBSERVED)
+    log.record_end(0, _end("a", "c"), 2.0)
+    log.record_end(1, _end("a", "b", "c"), 3.0)
+    log.record_end(2, _end(), 0.0, count=3)
+    log.record_end(3, _end("b"), 1.0)
+    log.record_end(4, _end("a"), 1.0)  # no pair for taken(flagb): _end("a", "b") never ended an episode
+    assert goal_proposals(missing_goal, log, GOALS) == {"taken(flagb)": 1 + 1 + 3 + 1}
+    # Atoms already in the goal and excluded ones are never proposed; other goal predicates only when asked.
+    assert goal_proposals(missing_goal, log, GOALS, exclude=["taken(flagB)"]) == {}
+    assert goal_proposals(missing_goal, log, Revision(goals=True, goal_predicates=("robot-in",))) == {}
+    with pytest.raises(ConfigurationError, match="not predicates"):
+        goal_proposals(missing_goal, log, Revision(goals=True, goal_predicates=("carried",)))
+
+
+def test_a_goal_atom_is_not_proposed_when_one_pair_says_not_higher(missing_goal):
+    log = TransitionLog(FLAG_OBSERVED)
+    log.record_end(0, _end("a", "c"), 2.0)
+    log.record_end(1, _end("a", "b", "c"), 3.0)
+    log.record_end(2, _end(), 1.0)
+    log.record_end(3, _end("b"), 1.0)  # equal, not higher
+    assert goal_proposals(missing_goal, log, GOALS) == {}
+    # Min above max: one low return with flag b among high ones is enough to refuse.
+    log = TransitionLog(FLAG_OBSERVED)
+    log.record_end(0, _end("a"), 2.0)
+    log.record_end(1, _end("a", "b"), 3.0)
+    log.record_end(2, _end("a", "b"), 1.5)
+    assert goal_proposals(missing_goal, log, GOALS) == {}
+
+
+def test_no_goal_atom_without_a_pair_nor_with_goals_off_nor_below_min_count(missing_goal):
+    plan = solve(missing_goal, "bfs")
+    log = TransitionLog(FLAG_OBSERVED)
+    log.record_end(0, _end("a", "b"), 3.0)
+    log.record_end(1, _end("c"), 1.0)  # differs in more than flag b: not a pair
+    assert goal_proposals(missing_goal, log, GOALS) == {}
+    log.record_end(2, _end("a"), 2.0)
+    assert goal_proposals(missing_goal, log, GOALS) == {"taken(flagb)": 2}
+    assert revise(missing_goal, log, plan, Revision()) is None  # goals off by default
+    assert proposals(missing_goal, log, plan)["goals"] == {}
+    # min_count: both sides of a pair must have ended that many episodes.
+    assert goal_proposals(missing_goal, log, Revision(goals=True, min_count=2)) == {}
+    log.record_end(3, _end("a"), 2.0)
+    assert goal_proposals(missing_goal, log, Revision(goals=True, min_count=2)) == {}
+    log.record_end(4, _end("a", "b"), 3.5)
+    assert goal_proposals(missing_goal, log, Revision(goals=True, min_count=2)) == {"taken(flagb)": 4}
+
+
+def test_goal_revision_adds_the_atom_and_replans(missing_goal):
+    plan = solve(missing_goal, "bfs")
+    assert len(plan) == 13 and "take(flagb,roomb)" not in plan.actions
+    log = TransitionLog(FLAG_OBSERVED)
+    log.record_end(0, _end("a", "c", "d"), 3.0)
+    log.record_end(1, _end("a", "b", "c", "d"), 4.0)
+    event = revise(missing_goal, log, plan, GOALS)
+    assert event.goals_added == {"taken(flagb)"} and event.goal_evidence == {"taken(flagb)": 2}
+    assert event.added == event.removed == frozenset() and event.evidence == {}  # reported apart
+    assert "taken(flagb)" in event.task.goal and event.task.goal > missing_goal.goal
+    assert event.task.init == missing_goal.init
+    assert "added to the goal taken(flagb)" in event.message and "16 step(s)" in event.message
+    assert len(event.plan) == 16 and "take(flagb,roomb)" in event.plan.actions
+    # Once added, an atom is not proposed again (also from a history whose task was not taken up).
+    assert revise(event.task, log, event.plan, GOALS, history=[event], episode=2) is None
+    assert revise(missing_goal, log, plan, GOALS, history=[event], episode=2) is None
+
+
+def test_revised_task_with_a_goal_atom_is_solved_and_its_plan_reaches_it(missing_goal, tmp_path):
+    task = revised_task(missing_goal, goals=["(taken flagB)"])
+    assert task.goal == missing_goal.goal | {"taken(flagb)"}
+    assert "(taken flagb)" in problem_text(task).split("(:goal")[1]
+    plan = solve(task, "bfs")
+    state = task.init
+    for name in plan.actions:  # replay the plan on the revised task's own actions
+        action = task.actions[name]
+        assert action.applicable(state), name
+        state = action.apply(state)
+    assert "taken(flagb)" in state and task.is_goal(state) and not missing_goal.is_goal(missing_goal.init)
+    again = load_task(FLAGS / "domain.pddl", write_problem(task, tmp_path / "p.pddl"))
+    assert again.goal == task.goal
+    with pytest.raises(ConfigurationError, match="no predicate"):
+        revised_task(missing_goal, goals=["carried(flagb)"])
+    with pytest.raises(ConfigurationError, match="unknown object"):
+        revised_task(missing_goal, goals=["taken(flagz)"])
+
+
+@pytest.mark.parametrize("bad", [{"goals": 1}, {"goals": "yes"}, {"goal_predicates": "taken"},
+                                 {"goal_predicates": ()}, {"goal_predicates": ("taken", 3)}])
+def test_revision_goal_parameters_are_checked(bad):
+    with pytest.raises(ConfigurationError, match="Revision.goal"):
+        Revision(**bad)
+    assert Revision(goal_predicates=["Taken"]).goal_predicates == ("taken",)

@@ -4,18 +4,23 @@ When the PDDL knowledge is wrong (Grzes & Kudenko, Section VII-B), the agent's e
 shows it: it moves between abstract states in ways no action of the task allows (a door the
 knowledge lacks, VII-B1), or it never makes a transition the plan relies on (a door that does
 not exist, VII-B2). This module revises the *static* facts of the initial state (those no
-action changes, such as ``next-to``) from such evidence and replans; it revises nothing else
-(not the goal, not the schemas, not the fluent part of the initial state).
+action changes, such as ``next-to``) from such evidence and replans. Optionally (``Revision(goals=True)``,
+off by default) it also adds goal atoms that the environment's reward asks for (the missing goal,
+VII-B3; see :func:`goal_proposals`). It revises nothing else (not the schemas, not the fluent part
+of the initial state, never removes a goal atom).
 
 The pieces:
 
 * :class:`TransitionLog` counts the abstract transitions ``(z, z')`` observed, per episode, and
-  the time steps spent in each abstract state.
+  the time steps spent in each abstract state; and, for goal revision, the abstract states
+  episodes terminated in, with their env returns (:meth:`TransitionLog.record_end`).
 * :func:`explain` says which actions explain a transition: a ground action of the task, or a
   lifted schema whose instantiation would explain it if some static facts were added.
 * :func:`refuted` finds the plan's transitions that were never observed although their start
   state was visited often enough, and proposes a static precondition to remove.
-* :func:`revise` combines both under the budget of a :class:`Revision`, builds the revised task
+* :func:`goal_proposals` finds atoms that, true at termination, always come with a higher env
+  return, to add to the goal.
+* :func:`revise` combines them under the budget of a :class:`Revision`, builds the revised task
   (:func:`revised_task`) and replans (:func:`replan`), returning a :class:`RevisionEvent`.
 * :func:`write_problem` writes a (revised) task's problem as PDDL.
 
@@ -29,6 +34,7 @@ effects are compared on the observed predicates only.
 from __future__ import annotations
 
 import itertools
+import numbers
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -51,6 +57,23 @@ DEFAULT_ATTEMPTS = 2000
 # ----------------------------------------------------------------------------- the log
 
 
+@dataclass(frozen=True)
+class EndStats:
+    """The episodes that terminated in one abstract state (see :meth:`TransitionLog.record_end`).
+
+    Attributes:
+        count: how many episodes terminated in it.
+        min_return: the lowest env return (the episode's total, unshaped) among them.
+        max_return: the highest.
+        first_episode: the first episode recorded as ending in it.
+    """
+
+    count: int
+    min_return: float
+    max_return: float
+    first_episode: int
+
+
 class TransitionLog:
     """Counts of observed abstract transitions and of the time steps spent in each abstract state.
 
@@ -58,6 +81,10 @@ class TransitionLog:
     was ``z_next`` (equal to ``z`` when the step did not change the abstract state). It adds one
     to the count of ``(z, z_next)`` in that episode and one to the visits of ``z`` (the time
     steps spent in ``z``, self-transitions included).
+
+    Separately, :meth:`record_end` records the abstract states that episodes *terminated* in, with
+    their env returns (the evidence of :func:`goal_proposals`); they are not time steps and change
+    no count, visit or episode list above.
 
     Args:
         predicates: the observed predicates; states are restricted to them on recording
@@ -70,6 +97,7 @@ class TransitionLog:
         self._total: Counter[tuple[State, State]] = Counter()
         self._visits: Counter[State] = Counter()
         self._first: dict[tuple[State, State], int] = {}
+        self._ends: dict[State, EndStats] = {}
 
     @classmethod
     def for_task(cls, task: Task, predicates: Iterable[str] | None = None) -> TransitionLog:
@@ -91,6 +119,31 @@ class TransitionLog:
         self._total[key] += count
         self._visits[key[0]] += count
         self._first.setdefault(key, episode)
+
+    def record_end(self, episode: int, z: Iterable[AtomLike], env_return: float, count: int = 1) -> None:
+        """Record ``count`` episode(s) that terminated in ``z`` with the env return ``env_return`` each.
+
+        Only episodes that *terminated* belong here: a truncated (cut) episode's last state says
+        nothing about what the environment rewards at its end. ``z`` is restricted to the observed
+        predicates, as in :meth:`record`; ``env_return`` is the episode's total unshaped return.
+        """
+        if isinstance(episode, bool) or not isinstance(episode, int) or episode < 0:
+            raise ConfigurationError(f"episode must be a non-negative int, got {episode!r}")
+        if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+            raise ConfigurationError(f"count must be a positive int, got {count!r}")
+        if isinstance(env_return, bool) or not isinstance(env_return, numbers.Real) or env_return != env_return:
+            raise ConfigurationError(f"env_return must be a real number (not nan), got {env_return!r}")
+        key, ret = self.state(z), float(env_return)
+        old = self._ends.get(key)
+        if old is None:
+            self._ends[key] = EndStats(count, ret, ret, episode)
+        else:
+            self._ends[key] = EndStats(old.count + count, min(old.min_return, ret), max(old.max_return, ret),
+                                       min(old.first_episode, episode))
+
+    def ends(self) -> dict[State, EndStats]:
+        """The abstract states episodes terminated in (see :meth:`record_end`), with their :class:`EndStats`."""
+        return dict(self._ends)
 
     def count(self, z: Iterable[AtomLike], z_next: Iterable[AtomLike], episode: int | None = None) -> int:
         """How often ``(z, z_next)`` was observed (in ``episode``, or in all)."""
@@ -130,7 +183,9 @@ class TransitionLog:
 
     def __repr__(self) -> str:
         changes = len(self.transitions())
-        return f"TransitionLog({len(self)} steps, {changes} distinct changes, {len(self._episodes)} episodes)"
+        ends = sum(e.count for e in self._ends.values())
+        return (f"TransitionLog({len(self)} steps, {changes} distinct changes, {len(self._episodes)} episodes, "
+                f"{ends} terminal ends)")
 
 
 # ----------------------------------------------------------------------------- explanations
@@ -423,6 +478,96 @@ def refuted(
     return out
 
 
+# ----------------------------------------------------------------------------- goals
+
+
+def _goal_predicates(task: Task, observed: frozenset[str] | None, given: Iterable[str] | None) -> frozenset[str]:
+    if given is None:
+        preds = frozenset(predicate_of(a) for a in task.goal)
+        return preds if observed is None else preds & observed
+    unknown = sorted(set(given) - set(task.predicates))
+    if unknown:
+        raise ConfigurationError(f"goal_predicates {unknown} are not predicates of task {task.name} "
+                                 f"(its predicates: {sorted(task.predicates)})")
+    return frozenset(given)
+
+
+def _of_task(task: Task, atom: str) -> bool:
+    pred, args = parse_atom(atom)
+    return task.predicates.get(pred) == len(args) and all(a in task.objects for a in args)
+
+
+def goal_proposals(
+    task: Task, log: TransitionLog, params: Revision | None = None, *,
+    predicates: Iterable[str] | None = None, exclude: Iterable[str] = (),
+) -> dict[str, int]:
+    """Atoms the environment's reward says the goal lacks: each with its evidence (episodes).
+
+    The evidence is the log's terminal states (:meth:`TransitionLog.record_end`: episodes that
+    terminated, with their env returns). A *candidate* is an atom of a goal predicate
+    (``params.goal_predicates``; by default the predicates of the task's goal atoms that are
+    observed) that occurs in some terminal state, is not in ``task.goal`` nor in ``exclude`` (goal
+    atoms added before), and is an atom of the task (its predicate and objects). For a candidate
+    ``a``, a *pair* is two terminal states ``(z | {a}, z)`` with ``a`` not in ``z``, each observed at
+    least ``params.min_count`` times. ``a`` is proposed when it has at least one pair and, for
+    *every* pair, the lowest return of the episodes ending in ``z | {a}`` is strictly higher than
+    the highest return of those ending in ``z``.
+
+    Pairs, because they hold every other observed atom equal: a return that is higher with ``a``
+    than without, all else the same, is the reward asking for ``a``, not for some other atom that
+    happens to come with it. Requiring every pair (and min above max) makes one contrary
+    observation enough to keep ``a`` out. The pair also keeps proposals consistent with the goal's
+    other atoms in one respect: both states of a pair were reached at termination, so a candidate
+    that cannot hold together with the rest of a terminal state (say a second ``robot-in``) has no
+    pair. Nothing is proposed from truncated episodes (never recorded), nor is a goal atom ever
+    proposed for removal.
+
+    Args:
+        task: the current knowledge.
+        log: the log with the terminal states.
+        params: the :class:`Revision` (``goal_predicates``, ``min_count``; default ``Revision()``).
+            ``params.goals`` is not looked at: this function is the proposal itself.
+        predicates: the observed predicates (default: the log's); terminal states are restricted
+            to them.
+        exclude: atoms never to propose (e.g. goal atoms added by earlier revisions).
+
+    Returns:
+        ``{atom: evidence}``: the episodes that ended in the states of its pairs, summed (each
+        terminal state is in at most one pair of a given atom).
+
+    Raises:
+        ConfigurationError: a goal predicate that is not a predicate of the task.
+    """
+    params = Revision() if params is None else params
+    observed = _predicates(log, predicates)
+    observed = None if observed is None else frozenset(observed)
+    goal_preds = _goal_predicates(task, observed, params.goal_predicates)
+    ends: dict[State, EndStats] = {}
+    for z, st in log.ends().items():
+        z = restrict(z, observed)
+        old = ends.get(z)
+        ends[z] = st if old is None else EndStats(old.count + st.count, min(old.min_return, st.min_return),
+                                                  max(old.max_return, st.max_return),
+                                                  min(old.first_episode, st.first_episode))
+    ends = {z: st for z, st in ends.items() if st.count >= params.min_count}
+    skip = task.goal | canonical_set(list(exclude))
+    pairs: dict[str, list[tuple[State, State]]] = {}
+    for upper in ends:
+        for a in upper:
+            if predicate_of(a) not in goal_preds or a in skip:
+                continue
+            lower = upper - {a}
+            if lower in ends:
+                pairs.setdefault(a, []).append((upper, lower))
+    out: dict[str, int] = {}
+    for a, found in sorted(pairs.items()):
+        if not _of_task(task, a):
+            continue
+        if all(ends[u].min_return > ends[lo].max_return for u, lo in found):
+            out[a] = sum(ends[u].count + ends[lo].count for u, lo in found)
+    return out
+
+
 # ----------------------------------------------------------------------------- revised tasks
 
 
@@ -476,8 +621,15 @@ def write_problem(task: Task, path: str | Path) -> Path:
     return write_text_atomic(path, problem_text(task))
 
 
-def revised_task(task: Task, add: Iterable[AtomLike] = (), remove: Iterable[AtomLike] = ()) -> Task:
-    """The task with static facts added to and removed from its initial state, ground again.
+def revised_task(
+    task: Task, add: Iterable[AtomLike] = (), remove: Iterable[AtomLike] = (), goals: Iterable[AtomLike] = ()
+) -> Task:
+    """The task with static facts added to and removed from its initial state, and goal atoms added, ground again.
+
+    ``add`` and ``remove`` change the initial state and must be static facts (on predicates no
+    action changes). ``goals`` are added to the goal (a conjunction, so the revised goal asks for
+    them as well); they may be on any predicate of the task, fluent ones included (a goal atom is
+    usually fluent, like ``taken(flagb)``). Goal atoms already in the goal change nothing.
 
     The problem is written out as PDDL (with :func:`problem_text`, to a private temporary folder)
     and read again with the task's reader and domain, so the result is a normal :class:`Task`
@@ -485,17 +637,19 @@ def revised_task(task: Task, add: Iterable[AtomLike] = (), remove: Iterable[Atom
 
     Raises:
         ConfigurationError: a fact to add or remove is on a predicate some action changes (only static
-            facts are revised), uses an unknown predicate or object, or is both added and removed.
+            facts are revised), uses an unknown predicate or object, or is both added and removed; a goal
+            atom uses an unknown predicate or object.
     """
     from planshape.planning.readers import load_task
 
     add_set, remove_set = canonical_set(list(add)), canonical_set(list(remove))
+    goal_set = canonical_set(list(goals))
     changed = _changed_predicates(task.lifted)
-    for atom in sorted(add_set | remove_set):
+    for atom in sorted(add_set | remove_set | goal_set):
         pred, args = parse_atom(atom)
         if pred not in task.predicates or task.predicates[pred] != len(args):
             raise ConfigurationError(f"{atom}: task {task.name} has no predicate {pred}/{len(args)}")
-        if pred in changed:
+        if pred in changed and atom in add_set | remove_set:
             raise ConfigurationError(f"{atom}: {pred} is changed by actions; only static facts are revised")
         unknown = [a for a in args if a not in task.objects]
         if unknown:
@@ -511,7 +665,7 @@ def revised_task(task: Task, add: Iterable[AtomLike] = (), remove: Iterable[Atom
         predicates=dict(task.lifted.predicates),
         actions=list(task.lifted.actions),
         init=(task.lifted.init - remove_set) | add_set,
-        goal=task.lifted.goal,
+        goal=task.lifted.goal | goal_set,
         numeric_init=dict(task.lifted.numeric_init),
         uses_costs=task.lifted.uses_costs,
     )
@@ -571,7 +725,13 @@ class Revision:
         remove: whether facts of refuted plan transitions are removed (and restored when observed).
         max_revisions: at most this many revisions (K) in a run.
         min_episodes: at least this many episodes between two revisions.
-        min_count: an unexplained transition must be observed this often before facts are added for it.
+        min_count: an unexplained transition must be observed this often before facts are added for it;
+            with ``goals``, each terminal state of a pair must be observed this often too (see
+            :func:`goal_proposals`).
+        goals: whether goal atoms are added where the env's reward says the goal is incomplete
+            (:func:`goal_proposals`; off by default, reported apart in ``RevisionEvent.goals_added``).
+        goal_predicates: the predicates whose atoms may be added to the goal; ``None``: the predicates
+            of the task's goal atoms that are observed. A list is kept as a tuple.
     """
 
     attempts: int = DEFAULT_ATTEMPTS
@@ -580,6 +740,8 @@ class Revision:
     max_revisions: int = 10
     min_episodes: int = 1
     min_count: int = 1
+    goals: bool = False
+    goal_predicates: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         for name in ("attempts", "max_revisions", "min_count"):
@@ -589,6 +751,16 @@ class Revision:
         v = self.min_episodes
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
             raise ConfigurationError(f"Revision.min_episodes must be a non-negative int, got {v!r}")
+        if not isinstance(self.goals, bool):
+            raise ConfigurationError(f"Revision.goals must be a bool, got {self.goals!r}")
+        preds = self.goal_predicates
+        if preds is not None:
+            # A bare string would be taken letter by letter: refuse it rather than guess.
+            if not isinstance(preds, tuple | list) or not preds or not all(
+                    isinstance(p, str) and p for p in preds):
+                raise ConfigurationError(
+                    f"Revision.goal_predicates must be None or a non-empty tuple of predicate names, got {preds!r}")
+            object.__setattr__(self, "goal_predicates", tuple(p.lower() for p in preds))
 
 
 @dataclass(frozen=True)
@@ -608,6 +780,10 @@ class RevisionEvent:
         unexplained: observed changes no schema explains (reported, never guessed).
         ambiguous: observed changes explained by several different sets of facts (none added).
         message: a sentence saying what happened.
+        goals_added: atoms added to the goal (goal revision, ``Revision(goals=True)``), apart from the
+            static facts of ``added``.
+        goal_evidence: for each goal atom added, the episodes that ended in the terminal states of its
+            pairs (see :func:`goal_proposals`).
     """
 
     episode: int
@@ -621,6 +797,8 @@ class RevisionEvent:
     unexplained: tuple[tuple[State, State], ...] = field(default=(), repr=False)
     ambiguous: tuple[tuple[State, State], ...] = field(default=(), repr=False)
     message: str = ""
+    goals_added: frozenset[str] = frozenset()
+    goal_evidence: Mapping[str, int] = field(default_factory=dict)
 
     @property
     def solvable(self) -> bool:
@@ -636,6 +814,7 @@ class RevisionEvent:
 def proposals(
     task: Task, log: TransitionLog, plan: Plan, params: Revision = Revision(), *,
     predicates: Iterable[str] | None = None, removed_before: Iterable[str] = (),
+    goals_before: Iterable[str] = (),
 ) -> dict[str, Any]:
     """What :func:`revise` would change, without building a task or replanning.
 
@@ -643,12 +822,15 @@ def proposals(
         task: the current knowledge.
         log: the observed transitions.
         plan: the current plan (for :func:`refuted`).
-        params: the :class:`Revision` parameters (``add``, ``remove``, ``attempts``, ``min_count``).
+        params: the :class:`Revision` parameters (``add``, ``remove``, ``attempts``, ``min_count``,
+            ``goals``, ``goal_predicates``).
         predicates: the observed predicates (default: the log's).
         removed_before: facts removed by earlier revisions (restored when an observed change needs them).
+        goals_before: goal atoms added by earlier revisions (never proposed again).
 
     Returns:
         a dict with ``"add"`` and ``"remove"`` (fact -> evidence count, as in :class:`RevisionEvent`),
+        ``"goals"`` (goal atom -> evidence, :func:`goal_proposals`; empty unless ``params.goals``),
         ``"unexplained"`` and ``"ambiguous"`` (lists of observed changes ``(z, z')``).
     """
     observed = _predicates(log, predicates)
@@ -681,7 +863,8 @@ def proposals(
         for r in refuted(task, log, plan, attempts=params.attempts, predicates=observed):
             if r.proposal is not None and r.proposal not in add:
                 remove[r.proposal] = max(remove.get(r.proposal, 0), r.visits)
-    return {"add": add, "remove": remove, "unexplained": unexplained, "ambiguous": ambiguous}
+    goals = goal_proposals(task, log, params, predicates=observed, exclude=goals_before) if params.goals else {}
+    return {"add": add, "remove": remove, "goals": goals, "unexplained": unexplained, "ambiguous": ambiguous}
 
 
 def revise(
@@ -697,12 +880,16 @@ def revise(
     cache: dict | None = None,
     predicates: Iterable[str] | None = None,
 ) -> RevisionEvent | None:
-    """Revise the task's static facts from the log, and replan; ``None`` when nothing is revised.
+    """Revise the task's static facts (and, with ``params.goals``, its goal) from the log, and replan.
 
     Facts are added for every observed change that the task does not explain but a schema does
     with one set of missing facts (:func:`explain`; seen at least ``params.min_count`` times); facts
     are removed as :func:`refuted` proposes for the plan ``plan``. A fact an earlier event of
     ``history`` removed is restored when an observed change needs it (the removal is undone).
+    With ``params.goals``, the atoms :func:`goal_proposals` proposes are added to the goal
+    (``goals_added``); a goal atom an earlier event of ``history`` added is not proposed again
+    (also when that event's task had no plan and was not taken up). An event may add goal atoms only.
+    ``None`` is returned when nothing is revised.
 
     Nothing is revised after ``params.max_revisions`` events in ``history``, nor within
     ``params.min_episodes`` episodes of the last one. The revised task is solved with
@@ -730,13 +917,15 @@ def revise(
         return None
     removed_before = frozenset().union(*(e.removed for e in history)) - frozenset().union(
         *(e.restored for e in history))
-    found = proposals(task, log, plan, params, predicates=predicates, removed_before=removed_before)
-    add, remove = found["add"], found["remove"]
-    if not add and not remove:
+    goals_before = frozenset().union(*(e.goals_added for e in history))
+    found = proposals(task, log, plan, params, predicates=predicates, removed_before=removed_before,
+                      goals_before=goals_before)
+    add, remove, goals = found["add"], found["remove"], found["goals"]
+    if not add and not remove and not goals:
         return None
-    added, removed = frozenset(add), frozenset(remove)
+    added, removed, goals_added = frozenset(add), frozenset(remove), frozenset(goals)
     restored = added & removed_before
-    new_task = revised_task(task, added, removed)
+    new_task = revised_task(task, added, removed, goals_added)
     evidence = {**add, **remove}
     parts = []
     if added:
@@ -744,6 +933,8 @@ def revise(
                                                              if restored else ""))
     if removed:
         parts.append(f"removed {', '.join(sorted(removed))}")
+    if goals_added:
+        parts.append(f"added to the goal {', '.join(sorted(goals_added))}")
     try:
         new_plan: Plan | None = replan(new_task, planner, timeout, cache=cache)
         message = f"episode {episode}: {'; '.join(parts)}; new plan of {len(new_plan)} step(s) by {planner}"
@@ -763,6 +954,8 @@ def revise(
         unexplained=tuple(found["unexplained"]),
         ambiguous=tuple(found["ambiguous"]),
         message=message,
+        goals_added=goals_added,
+        goal_evidence=dict(goals),
     )
 
 
@@ -792,12 +985,14 @@ def observe_info(
 
 __all__ = [
     "DEFAULT_ATTEMPTS",
+    "EndStats",
     "Explanation",
     "Refutation",
     "Revision",
     "RevisionEvent",
     "TransitionLog",
     "explain",
+    "goal_proposals",
     "observe_info",
     "problem_text",
     "proposals",
