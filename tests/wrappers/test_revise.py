@@ -397,3 +397,70 @@ def test_a_combination_is_rebuilt_and_the_spec_keeps_revise():
     assert '"revise": true' in spec
     again = gym.make(flag.spec)
     assert again.revision is not None and again.revision.params == Revision()
+
+
+# ----------------------------------------------------------------------------- goal revision (missing goal)
+
+
+def _to_goal_with(base, target_mask):
+    """Actions from the start to the goal cell arriving with exactly ``target_mask`` (the goal cell ends episodes)."""
+    bits = base._flag_bit
+    start = (int(base.start_cell), bits[int(base.start_cell)])
+    parents = {start: None}
+    queue = [start]
+    for node in queue:
+        cell, mask = node
+        if cell == base.goal_cell:
+            if mask == target_mask:
+                path = []
+                while parents[node] is not None:
+                    node, a = parents[node]
+                    path.append(a)
+                return path[::-1]
+            continue  # the episode would have ended here
+        for a, n in enumerate(base.next_cell[cell].tolist()):
+            nxt = (n, mask | bits[n])
+            if nxt not in parents:
+                parents[nxt] = (node, a)
+                queue.append(nxt)
+    raise AssertionError("no route")
+
+
+def _flag_bit(base, flag):
+    return 1 << [f.lower() for f in base.flag_names].index(flag)
+
+
+def test_missing_goal_adds_the_flag_the_reward_asks_for():
+    env = _flag_env("missing-goal", Revision(goals=True))
+    base = env.unwrapped
+    assert len(env.plan) == 13 and "taken(flagb)" not in env.task.goal
+    without = _flag_bit(base, "flaga")  # ends with flag A only, then with flags A and B: a pair
+    for episode, mask in enumerate((without, without | _flag_bit(base, "flagb"))):
+        _, info = env.reset(seed=episode)
+        assert info["planshape"]["revision"] is None
+        infos = _run(env, _to_goal_with(base, mask))
+        assert infos[-1]["planshape"]["env_reward"] > 0 and infos[-1]["planshape"]["revision"] is None
+    ends = env.revision.log.ends()
+    assert [e.count for e in ends.values()] == [1, 1] and len(env.revision.log.episodes) == 2
+    _, info = env.reset(seed=2)
+    rev = info["planshape"]["revision"]
+    assert rev["goals_added"] == ["taken(flagb)"] and rev["added"] == rev["removed"] == []
+    assert rev["episode"] == 1 and rev["plan_length"] == 16 and "added to the goal taken(flagb)" in rev["message"]
+    json.dumps(rev)
+    assert "taken(flagb)" in env.task.goal and "take(flagb,roomb)" in env.plan.actions
+    # The same episodes with goal revision off (the default) revise nothing.
+    off = _flag_env("missing-goal", True)
+    for episode, mask in enumerate((without, without | _flag_bit(base, "flagb"))):
+        off.reset(seed=episode)
+        _run(off, _to_goal_with(base, mask))
+    off.reset(seed=2)
+    assert off.revisions == () and len(off.plan) == 13 and len(off.revision.log.ends()) == 2
+
+
+def test_a_truncated_episode_is_no_terminal_state():
+    env = _flag_env("missing-goal", Revision(goals=True), max_steps=5)
+    env.reset(seed=0)
+    infos = _run(env, [0] * 10)
+    assert len(infos) == 5
+    env.reset(seed=1)
+    assert env.revision.log.ends() == {} and len(env.revision.log) == 5

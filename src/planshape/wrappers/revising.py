@@ -2,7 +2,8 @@
 
 A :class:`KnowledgeReviser` belongs to one :class:`~planshape.wrappers.ShapeReward`. It records
 every step's abstract transition into a :class:`~planshape.planning.revision.TransitionLog` (on the
-abstraction's predicates), calls :func:`~planshape.planning.revision.revise` at episode boundaries
+abstraction's predicates) and every terminated episode's last abstract state with its env return
+(the evidence of goal revision), calls :func:`~planshape.planning.revision.revise` at episode boundaries
 (and, with ``switch="step"``, at the step where new evidence arrives), and when an event brings a new
 plan it rebuilds the potential for the revised task with the same recipe (name, options, scale,
 offset) and hands it to the wrapper. See docs/knowledge-revision.md.
@@ -61,15 +62,17 @@ def check_switch(switch: Any) -> str:
 def event_record(event: RevisionEvent) -> dict[str, Any]:
     """A :class:`RevisionEvent` as a small JSON-able dict.
 
-    Keys: ``episode``, ``added``, ``removed``, ``restored`` (sorted lists of atoms), ``plan_length``
-    (the new plan's length, ``None`` when the revised task has no plan), ``kept_plan`` (whether the
-    last solvable plan is kept) and ``message``.
+    Keys: ``episode``, ``added``, ``removed``, ``restored`` (sorted lists of static facts),
+    ``goals_added`` (the sorted goal atoms added; empty unless ``Revision(goals=True)``),
+    ``plan_length`` (the new plan's length, ``None`` when the revised task has no plan),
+    ``kept_plan`` (whether the last solvable plan is kept) and ``message``.
     """
     return {
         "episode": event.episode,
         "added": sorted(event.added),
         "removed": sorted(event.removed),
         "restored": sorted(event.restored),
+        "goals_added": sorted(event.goals_added),
         "plan_length": None if event.plan is None else len(event.plan),
         "kept_plan": event.plan is None,
         "message": event.message,
@@ -92,7 +95,7 @@ class KnowledgeReviser:
         log_path: a file to write the events to as JSON lines after each event (``None``: none).
 
     Attributes:
-        log: the :class:`TransitionLog` of every step.
+        log: the :class:`TransitionLog` of every step (and of every terminated episode's end).
         events: the :class:`RevisionEvent` s, oldest first.
         task, plan: the current knowledge and the plan shaped with (the last solvable ones).
         episode: the current episode (0 from the first reset; -1 before it).
@@ -116,6 +119,7 @@ class KnowledgeReviser:
         self.episode = -1
         self.cache: dict = {}
         self._z: frozenset[str] | None = None
+        self._return = 0.0  # the env return of the episode so far (for the log's terminal states)
         self._pending = False
         self._warned = False
 
@@ -127,22 +131,38 @@ class KnowledgeReviser:
             self._maybe_revise(wrapper, self.episode)
         self.episode += 1
         self._z = None
+        self._return = 0.0
 
     def start(self, z: frozenset[str]) -> None:
         """The episode's first abstract state."""
         self._z = z
+        self._return = 0.0
 
-    def observe(self, wrapper: ShapeReward, z_next: frozenset[str]) -> None:
-        """One step: record ``(z, z')``; note new evidence; with ``switch="step"``, revise now if there is some."""
+    def observe(self, wrapper: ShapeReward, z_next: frozenset[str], env_reward: float = 0.0,
+                terminated: bool = False) -> None:
+        """One step to ``z_next`` with the env's (unshaped) reward ``env_reward``; ``terminated`` as the env said.
+
+        Records ``(z, z')``, and when the step terminated the episode, ``z'`` with the episode's env
+        return as a terminal state (:meth:`TransitionLog.record_end`; a truncated episode is not
+        one). Notes new evidence; with ``switch="step"``, revises now if there is some.
+        """
         z, log = self._z, self.log
         self._z = z_next
         if z is None:
             return
         log.record(self.episode, z, z_next)
+        self._return += env_reward
         # New evidence: a change seen min_count times (facts to add), or a state's budget of steps reached
         # (a plan transition out of it may be refuted). Nothing else can change revise's answer.
         if (z != z_next and log.count(z, z_next) == self.params.min_count) or log.visits(z) == self.params.attempts:
             self._pending = True
+        # A nan return (the wrapper warns about it) is no evidence about the goal.
+        if terminated and self._return == self._return:
+            log.record_end(self.episode, z_next, self._return)
+            # Goal evidence: a terminal state reaching min_count makes new pairs (goal_proposals); more
+            # episodes in states already counted can only take proposals away.
+            if self.params.goals and log.ends()[log.state(z_next)].count == self.params.min_count:
+                self._pending = True
         if self._pending and self.switch == "step":
             self._maybe_revise(wrapper, self.episode)
 

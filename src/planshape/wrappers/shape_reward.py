@@ -464,16 +464,18 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             z = self._memo_items[tuple(raw)] if type(raw) is list else self._memo[raw]
         except (KeyError, TypeError):  # not seen yet, or not hashable: the cache's full path
             z = self._atoms(raw)
+        env_reward = float(reward) if type(reward) in self._real_rewards else self._env_reward(reward)
+        if env_reward - env_reward and not self._warned_nonfinite:  # x − x is 0.0 (falsy) unless x is nan or ±inf
+            self._warn_nonfinite(env_reward)
         revision = self.revision
         if revision is not None:  # records (z, z'); with switch="step" it may switch self.potential here, so
-            revision.observe(self, z)  # that F = γΦ_new(s') − Φ_old(s) (dynamic shaping, Devlin & Kudenko 2012)
+            # that F = γΦ_new(s') − Φ_old(s) (dynamic shaping, Devlin & Kudenko 2012); the env reward and
+            # terminated are goal revision's evidence.
+            revision.observe(self, z, env_reward, bool(terminated))
         potential = self.potential
         phi_next = float(potential(z))
         target = 0.0 if (terminated and self.zero_terminal) else phi_next
         shaping = self.gamma * target - phi
-        env_reward = float(reward) if type(reward) in self._real_rewards else self._env_reward(reward)
-        if env_reward - env_reward and not self._warned_nonfinite:  # x − x is 0.0 (falsy) unless x is nan or ±inf
-            self._warn_nonfinite(env_reward)
         self._phi = None if (terminated or truncated) else phi_next
         if INFO_KEY in info:
             raise self._collision(info)
