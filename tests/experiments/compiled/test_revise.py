@@ -11,9 +11,15 @@ from planshape.agents import Sarsa, epsilon_array, train
 from planshape.envs import ABSTRACT_PREDICATES, flag_maze_abstraction, get_pair, load_map
 from planshape.errors import ConfigurationError
 from planshape.experiments.compiled.engine import Learner, World, run_engine
-from planshape.experiments.compiled.revise import log_from_counts, pair_knowledge, plan_shaping, run_with_revision
+from planshape.experiments.compiled.revise import (
+    log_ends,
+    log_from_counts,
+    pair_knowledge,
+    plan_shaping,
+    run_with_revision,
+)
 from planshape.experiments.compiled.tabulate import abstract_atoms, tabulate
-from planshape.planning.revision import Revision, TransitionLog, observe_info
+from planshape.planning.revision import EndStats, Revision, TransitionLog, observe_info
 
 GAMMA = 0.99
 KINDS = ("sarsa", "dyna_q")
@@ -46,7 +52,8 @@ def test_counting_changes_nothing_and_counts_every_step(kind):
     on = run_engine(world, shaping, learner, 40, r2, count_transitions=True)
     _assert_same_run(off, on)
     assert r1.random() == r2.random()
-    assert off.transitions is None and off.z_steps is None
+    assert off.transitions is None and off.z_steps is None and off.end_z is None
+    assert on.end_z.shape == (40,) and on.end_z.dtype == np.int64
     n_z = world.n_abstract
     assert on.transitions.shape == (n_z, n_z) and on.z_steps.shape == (n_z,)
     assert on.z_steps.sum() == on.steps.sum()  # one count per step
@@ -60,6 +67,7 @@ class _Observe(gym.Wrapper):
     def __init__(self, env, log):
         super().__init__(env)
         self.log, self.episode, self.prev = log, -1, None
+        self.ends: list[frozenset[str]] = []  # each episode's last abstract state
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
@@ -71,6 +79,8 @@ class _Observe(gym.Wrapper):
         out = self.env.step(action)
         assert observe_info(self.log, self.episode, self.prev, out[-1])
         self.prev = out[-1]
+        if out[2] or out[3]:
+            self.ends.append(out[-1]["planshape"]["abstract_state"])
         return out
 
 
@@ -97,6 +107,7 @@ def test_counts_equal_the_generic_paths_log():
     assert len(log) == len(generic) == int(res.steps.sum())
     for z in {a for a, _ in generic.transitions(changes_only=False)}:
         assert log.visits(z) == generic.visits(z)
+    assert [atoms[i] for i in res.end_z] == shaped.ends
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -178,3 +189,48 @@ def test_impossible_transition_revision_removes_the_door():
     removed = frozenset().union(*(e.removed for e in run.events))
     assert removed & {"next-to(roomb,roome)", "next-to(roome,roomb)"}
     assert not any(e.added for e in run.events)
+
+
+# ----------------------------------------------------------------------------- goal revision
+
+
+def test_log_ends_records_the_terminated_episodes_only():
+    atoms = [frozenset({"robot-in(a)"}), frozenset({"robot-in(a)", "taken(f)"})]
+    log = TransitionLog(ABSTRACT_PREDICATES)
+    end_z = np.array([0, 1, 1, 0, 1], dtype=np.int64)
+    ret = np.array([0.0, 1.0, 1.0, 0.0, 0.5])
+    cut = np.array([False, True, False, False, False])
+    log_ends(end_z, ret, cut, atoms, 10, log)
+    assert log.ends() == {atoms[0]: EndStats(2, 0.0, 0.0, 10), atoms[1]: EndStats(2, 0.5, 1.0, 12)}
+    assert len(log) == 0
+    with pytest.raises(ConfigurationError, match="one value per episode"):
+        log_ends(end_z, ret[:4], cut, atoms, 0, log)
+    with pytest.raises(ConfigurationError, match="outside"):
+        log_ends(end_z + 1, ret, cut, atoms, 0, log)
+
+
+def test_missing_goal_revision_adds_the_flag_the_reward_asks_for():
+    revision = Revision(goals=True)
+    run = run_with_revision("missing-goal", Learner("sarsa"), 300, np.random.default_rng(0), chunk=50,
+                            revision=revision)
+    assert run.events, "no revision"
+    [first] = run.events
+    assert first.applied and first.episode == 50
+    assert first.goals_added == {"taken(flagb)"} and not first.added and not first.removed
+    assert first.plan_length == 16  # 13 steps before: into roomB, take flag B, out again
+    assert "taken(flagb)" in run.task.goal and "take(flagb,roomb)" in run.plan.actions
+    assert run.result.end_z.shape == (300,)
+    # The log's terminal states are the run's terminated episodes before the last chunk (the last is not logged).
+    assert sum(e.count for e in run.log.ends().values()) == int((~run.result.truncated[:250]).sum())
+    # Goal revision off (the default): the same run revises nothing, and is the same run up to the first event.
+    off = run_with_revision("missing-goal", Learner("sarsa"), 300, np.random.default_rng(0), chunk=50)
+    assert off.events == [] and len(off.plan) == 13
+    np.testing.assert_array_equal(off.result.env_return[:50], run.result.env_return[:50])
+    np.testing.assert_array_equal(off.result.end_z, run_with_revision(
+        "missing-goal", Learner("sarsa"), 300, np.random.default_rng(0), chunk=50, revision=None).result.end_z)
+
+
+def test_correct_knowledge_has_no_goal_to_add():
+    run = run_with_revision("correct", Learner("sarsa"), 300, np.random.default_rng(1), chunk=50,
+                            revision=Revision(goals=True))
+    assert run.events == [] and len(run.log.ends()) > 1

@@ -73,8 +73,10 @@ Visit recorder (first ``record_episodes`` episodes of a call)
 Transition counter (``count_transitions=True``, issue 14)
     Every step from abstract ``z`` to ``z'`` adds one to ``z_steps[z]`` and, when ``z' != z``,
     to ``transitions[z, z']``: the evidence knowledge revision reads
-    (:mod:`planshape.experiments.compiled.revise`). It only writes its own arrays, so the run
-    is the same with it on or off; off, it is one untaken branch per step.
+    (:mod:`planshape.experiments.compiled.revise`); and each episode's last abstract state goes
+    to ``end_z[e]`` (goal revision's evidence, with ``env_return`` and ``truncated``). It only
+    writes its own arrays, so the run is the same with it on or off; off, it is one untaken
+    branch per step and one per episode.
 
 Chunks
     A run of ``E`` episodes made as several calls, each passing the previous call's ``state``,
@@ -442,6 +444,11 @@ class EngineResult:
             ``z`` (one per step taken from it, self-transitions included; so ``z_steps[z] -
             transitions[z].sum()`` steps stayed in ``z``); else ``None``. Both count every step
             as :func:`planshape.planning.revision.observe_info` does on the generic path.
+        end_z: with ``count_transitions``, ``int64[E]``, the abstract id of each episode's last
+            state (the goal's area with the flags taken, for a terminated episode; wherever the
+            cap found it, for a truncated one); else ``None``.
+        end_counts: with ``count_transitions``, ``int64[n_abstract]``, the terminated episodes (not
+            truncated) that ended in each ``z``; else ``None``.
     """
 
     env_return: np.ndarray
@@ -453,6 +460,8 @@ class EngineResult:
     visits: VisitRecord | None = field(default=None)
     transitions: np.ndarray | None = field(default=None, repr=False)
     z_steps: np.ndarray | None = field(default=None, repr=False)
+    end_z: np.ndarray | None = field(default=None, repr=False)
+    end_counts: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def q(self) -> np.ndarray:
@@ -710,11 +719,15 @@ def _run_kernel(
     count,
     trans,
     z_steps,
+    end_z,
+    end_counts,
     stop_count,
     stop_steps,
+    stop_ends,
 ):  # pragma: no cover - compiled
     # next_cell and q are flat (cell * n_actions + a, s * n_actions + a); trans is flat
-    # (z * n_abstract + z'), written only when count is set. With stop_count / stop_steps > 0
+    # (z * n_abstract + z'), written only when count is set, as end_z (one entry per episode) and
+    # end_counts (terminated episodes per last state). With stop_count / stop_steps / stop_ends > 0
     # the call ends after the episode in which a count reached one of them (new evidence).
     n_episodes = epsilons.shape[0]
     n_z = z_steps.shape[0]
@@ -824,6 +837,13 @@ def _run_kernel(
         flags_out[ep] = popcount[_ix(mask)]
         steps_out[ep] = t
         truncated_out[ep] = not terminated
+        if count:
+            # z2, not z: the loop breaks before z = z2, and z2 is the state the episode ended in.
+            end_z[ep] = z2
+            if terminated:
+                end_counts[_ix(z2)] += 1
+                if end_counts[_ix(z2)] == stop_ends:
+                    evidence = True
         if evidence:
             done = ep + 1
             break
@@ -866,7 +886,8 @@ def run_engine(
         state: carry-over learner state from a previous call; ``None`` starts fresh (Q at
             ``learner.q_init``). A carried-over Q keeps its values; ``q_init`` only fills a fresh one.
         count_transitions: count the abstract transitions of this call into
-            ``EngineResult.transitions`` and ``EngineResult.z_steps`` (see :class:`EngineResult`);
+            ``EngineResult.transitions``, ``EngineResult.z_steps`` and ``EngineResult.end_z`` (see
+            :class:`EngineResult`);
             the run itself (returns, Q, draws) is the same with or without.
         episode_offset: with an int ``episodes``, the index of this call's first episode in a
             run of ``total_episodes`` episodes: the call runs episodes ``episode_offset`` to
@@ -875,16 +896,17 @@ def run_engine(
             run made in one call. Ignored (must be 0) with an explicit schedule.
         total_episodes: the length of the whole run's schedule (default: ``episode_offset +
             episodes``, which with ``episode_offset=0`` is the call's own length, as before).
-        counts: ``(transitions, z_steps)`` arrays (``int64[n_abstract, n_abstract]`` and
-            ``int64[n_abstract]``, C-contiguous) to add this call's counts to, instead of fresh
-            zeros: the counts of a whole run made in calls. Implies ``count_transitions``; the
-            result's ``transitions`` and ``z_steps`` are these arrays.
-        stop_at: ``(min_count, attempts)``: end the call after the first episode in which a change
-            ``z -> z'`` reaches ``min_count`` in the counts, or the steps in some ``z`` reach
-            ``attempts`` (the moments new evidence for knowledge revision arrives; 0 turns either
-            off). The result then holds the episodes run, fewer than asked; a next call with the
-            state, the generator and the rest of the schedule continues the run bit-identically.
-            Implies ``count_transitions``.
+        counts: ``(transitions, z_steps, end_counts)`` arrays (``int64[n_abstract, n_abstract]``,
+            ``int64[n_abstract]`` and ``int64[n_abstract]``, C-contiguous) to add this call's counts
+            to, instead of fresh zeros: the counts of a whole run made in calls. Implies
+            ``count_transitions``; the result's ``transitions``, ``z_steps`` and ``end_counts`` are
+            these arrays.
+        stop_at: ``(min_count, attempts, min_ends)``: end the call after the first episode in which
+            a change ``z -> z'`` reaches ``min_count`` in the counts, the steps in some ``z`` reach
+            ``attempts``, or the terminated episodes ending in some ``z`` reach ``min_ends`` (the
+            moments new evidence for knowledge revision arrives; 0 turns each off). The result then
+            holds the episodes run, fewer than asked; a next call with the state, the generator and
+            the rest of the schedule continues the run bit-identically. Implies ``count_transitions``.
 
     Returns:
         An :class:`EngineResult`.
@@ -930,9 +952,11 @@ def run_engine(
     if counts is None:
         trans = np.zeros(n_z * n_z if count else 0, dtype=np.int64)
         z_steps = np.zeros(n_z if count else 0, dtype=np.int64)
+        end_counts = np.zeros(n_z if count else 0, dtype=np.int64)
     else:
-        trans, z_steps = _check_counts(counts, n_z)
-    stop_count, stop_steps = _check_stop(stop_at)
+        trans, z_steps, end_counts = _check_counts(counts, n_z)
+    end_z = np.zeros(n if count else 0, dtype=np.int64)
+    stop_count, stop_steps, stop_ends = _check_stop(stop_at)
     pcg = _pcg_state(rng)
     n_seen, done = _run_kernel(
         dyna,
@@ -975,8 +999,11 @@ def run_engine(
         count,
         trans,
         z_steps,
+        end_z,
+        end_counts,
         np.int64(stop_count),
         np.int64(stop_steps),
+        np.int64(stop_ends),
     )
     state.n_seen = int(n_seen)
     _pcg_write_back(rng, pcg)
@@ -996,33 +1023,40 @@ def run_engine(
         visits=visits,
         transitions=trans.reshape(n_z, n_z) if count else None,
         z_steps=z_steps if count else None,
+        end_z=end_z[:n] if count else None,
+        end_counts=end_counts if count else None,
     )
 
 
-def _check_counts(counts: Any, n_z: int) -> tuple[np.ndarray, np.ndarray]:
+def _check_counts(counts: Any, n_z: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     # The kernel adds to flat views: a copy (wrong dtype or layout) would leave the caller's arrays unchanged.
     try:
-        trans, z_steps = counts
+        trans, z_steps, end_counts = counts
     except (TypeError, ValueError):
-        raise ConfigurationError(f"counts must be a pair (transitions, z_steps), got {counts!r:.80}") from None
-    for name, a, shape in (("transitions", trans, (n_z, n_z)), ("z_steps", z_steps, (n_z,))):
+        raise ConfigurationError(
+            f"counts must be three arrays (transitions, z_steps, end_counts), got {counts!r:.80}"
+        ) from None
+    for name, a, shape in (("transitions", trans, (n_z, n_z)), ("z_steps", z_steps, (n_z,)),
+                           ("end_counts", end_counts, (n_z,))):
         if not isinstance(a, np.ndarray) or a.dtype != np.int64 or a.shape != shape or not a.flags.c_contiguous:
             got = f"{a.dtype} {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
             raise ConfigurationError(f"counts: {name} must be a C-contiguous int64 array of shape {shape}, got {got}")
-    return trans.reshape(-1), z_steps
+    return trans.reshape(-1), z_steps, end_counts
 
 
-def _check_stop(stop_at: Any) -> tuple[int, int]:
+def _check_stop(stop_at: Any) -> tuple[int, int, int]:
     if stop_at is None:
-        return 0, 0
+        return 0, 0, 0
     try:
-        min_count, attempts = stop_at
+        min_count, attempts, min_ends = stop_at
     except (TypeError, ValueError):
-        raise ConfigurationError(f"stop_at must be a pair (min_count, attempts), got {stop_at!r:.80}") from None
-    for v in (min_count, attempts):
+        raise ConfigurationError(
+            f"stop_at must be three ints (min_count, attempts, min_ends), got {stop_at!r:.80}"
+        ) from None
+    for v in (min_count, attempts, min_ends):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 0:
-            raise ConfigurationError(f"stop_at must hold two non-negative ints, got {stop_at!r}")
-    return int(min_count), int(attempts)
+            raise ConfigurationError(f"stop_at must hold three non-negative ints, got {stop_at!r}")
+    return int(min_count), int(attempts), int(min_ends)
 
 
 def _schedule(episodes: int, learner: Learner, offset: int, total: int | None) -> np.ndarray:

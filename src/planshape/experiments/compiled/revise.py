@@ -6,10 +6,12 @@ in chunks of episodes with the engine's transition counter on
 Between two chunks it turns the counts so far into a
 :class:`~planshape.planning.revision.TransitionLog` (abstract ids to atoms with
 :func:`~planshape.experiments.compiled.tabulate.abstract_atoms`, the time steps per abstract
-state with them) and asks :func:`planshape.planning.revision.revise` whether the knowledge's
-static facts should change. On a new plan the potential is tabulated again and Fig. 1's
-``Max`` memory restarts (all zeros); Q, Dyna-Q's model and the generator carry on. A revision
-takes effect at the next chunk's first episode (the boundary); nothing changes inside a chunk.
+state with them; the terminated episodes' last abstract states with their env returns, for goal
+revision, with :func:`log_ends`) and asks :func:`planshape.planning.revision.revise` whether the
+knowledge's static facts (and, with ``Revision(goals=True)``, its goal) should change. On a new
+plan the potential is tabulated again and Fig. 1's ``Max`` memory restarts (all zeros); Q,
+Dyna-Q's model and the generator carry on. A revision takes effect at the next chunk's first
+episode (the boundary); nothing changes inside a chunk.
 
 The chunks continue one epsilon schedule over the whole run (``episode_offset`` /
 ``total_episodes``), so without revision (``revision=None``) the run is bit-identical to one
@@ -23,7 +25,7 @@ towards ``max_revisions``) but the knowledge, plan and shaping stay as they were
 
 The log's per-episode breakdown is per chunk: a chunk's counts are recorded under its last
 episode (``TransitionLog.first_episode`` is then the last episode of the chunk in which a
-transition was first seen).
+transition was first seen). The terminal states are recorded under their own episodes.
 """
 
 from __future__ import annotations
@@ -88,6 +90,51 @@ def log_from_counts(
     return log
 
 
+def log_ends(
+    end_z: np.ndarray,
+    env_return: np.ndarray,
+    truncated: np.ndarray,
+    atoms: list[frozenset[str]],
+    first_episode: int,
+    log: TransitionLog,
+) -> TransitionLog:
+    """Record the terminated episodes' last abstract states with their env returns in ``log``.
+
+    Episode ``i`` of the arrays is episode ``first_episode + i`` of the run. Truncated episodes are
+    left out: where the cap found the agent says nothing about what the environment rewards at
+    the end (see :meth:`TransitionLog.record_end`).
+
+    Args:
+        end_z: ``int64[E]`` abstract ids of the episodes' last states (``EngineResult.end_z``).
+        env_return: ``float64[E]`` their env returns (``EngineResult.env_return``).
+        truncated: ``bool[E]`` (``EngineResult.truncated``).
+        atoms: the atom set of every abstract id (:func:`abstract_atoms`).
+        first_episode: the run's index of the arrays' first episode.
+        log: the log to add to.
+
+    Returns:
+        ``log``.
+    """
+    n = end_z.shape[0] if end_z.ndim == 1 else -1
+    if env_return.shape != (n,) or truncated.shape != (n,):
+        raise ConfigurationError(f"end_z, env_return and truncated of shapes {end_z.shape}, {env_return.shape} and "
+                                 f"{truncated.shape} are not one value per episode each")
+    if n and (end_z.min() < 0 or end_z.max() >= len(atoms)):
+        raise ConfigurationError(f"end_z holds ids outside 0..{len(atoms) - 1}: {end_z.min()}..{end_z.max()}")
+    # One record per (state, return) with its count and first episode: the map's rewards are few.
+    groups: dict[tuple[int, float], list[int]] = {}
+    for i in np.flatnonzero(~truncated):
+        key = (int(end_z[i]), float(env_return[i]))
+        group = groups.get(key)
+        if group is None:
+            groups[key] = [1, int(i)]
+        else:
+            group[0] += 1
+    for (z, ret), (count, first) in groups.items():
+        log.record_end(int(first_episode) + first, atoms[z], ret, count)
+    return log
+
+
 def pair_knowledge(pair: str, planner: str = "bfs", timeout: float | None = 60.0) -> tuple[Task, Plan]:
     """A pair's knowledge task and its plan: the pair's plan file, else ``planner``'s plan."""
     p = get_pair(pair)
@@ -144,6 +191,11 @@ class RevisionRecord:
         return self.event.removed
 
     @property
+    def goals_added(self) -> frozenset[str]:
+        """Goal atoms added (goal revision, ``Revision(goals=True)``)."""
+        return self.event.goals_added
+
+    @property
     def plan_length(self) -> int | None:
         """Length of the new plan (``None`` when the revised task had none)."""
         return None if self.event.plan is None else len(self.event.plan)
@@ -156,7 +208,8 @@ class RevisionRun:
     Attributes:
         result: the per-episode arrays of all chunks, concatenated, as an
             :class:`~planshape.experiments.compiled.engine.EngineResult` (its ``transitions`` and
-            ``z_steps`` are the whole run's counts; ``state`` the final learner state).
+            ``z_steps`` are the whole run's counts, ``end_z`` every episode's last abstract id;
+            ``state`` the final learner state).
         events: the revisions applied or tried, in order.
         task: the knowledge at the end.
         plan: the plan at the end.
@@ -253,6 +306,7 @@ def run_with_revision(
     n_z = world.n_abstract
     trans = np.zeros((n_z, n_z), dtype=np.int64)
     z_steps = np.zeros(n_z, dtype=np.int64)
+    ends = np.zeros(n_z, dtype=np.int64)
     parts: list[EngineResult] = []
     events: list[RevisionRecord] = []
     history: list[RevisionEvent] = []
@@ -291,22 +345,25 @@ def run_with_revision(
             if chunk is not None:
                 n = min(n, int(chunk) - start % int(chunk))
             else:
-                stop = (revision.min_count, revision.attempts)
+                stop = (revision.min_count, revision.attempts, revision.min_count if revision.goals else 0)
                 if pending:  # the next boundary at which the waiting evidence may be used
                     n = min(n, max(1, history[-1].episode + revision.min_episodes + 1 - start))
         if final_start is not None and start < final_start:
             n = min(n, final_start - start)
-        before = (trans.copy(), z_steps.copy()) if revision is not None else None
+        before = (trans.copy(), z_steps.copy(), ends.copy()) if revision is not None else None
         res = run_engine(world, shaping, learner, epsilons[start:start + n], rng, state=state,
-                         counts=(trans, z_steps), stop_at=stop)
+                         counts=(trans, z_steps, ends), stop_at=stop)
         state = res.state
         parts.append(res)
         end = start + len(res.steps)
         if before is not None:
             d_trans, d_steps = trans - before[0], z_steps - before[1]
             log_from_counts(d_trans, d_steps, atoms, end - 1, log)
+            log_ends(res.end_z, res.env_return, res.truncated, atoms, start, log)
             m, k = revision.min_count, revision.attempts
             crossed = ((before[0] < m) & (trans >= m)).any() or ((before[1] < k) & (z_steps >= k)).any()
+            if revision.goals:
+                crossed = crossed or ((before[2] < m) & (ends >= m)).any()
             pending = pending or bool(crossed)
         start = end
     result = EngineResult(
@@ -318,6 +375,8 @@ def run_with_revision(
         state=state,
         transitions=trans,
         z_steps=z_steps,
+        end_z=np.concatenate([r.end_z for r in parts]),
+        end_counts=ends,
     )
     final_log = None
     if at_final is not None:
@@ -330,6 +389,7 @@ __all__ = [
     "DEFAULT_REVISION",
     "RevisionRecord",
     "RevisionRun",
+    "log_ends",
     "log_from_counts",
     "pair_knowledge",
     "plan_shaping",
