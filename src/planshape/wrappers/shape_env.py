@@ -92,7 +92,8 @@ def shape_env(
             default), ``True`` (``Revision()``'s defaults) or a
             :class:`~planshape.planning.revision.Revision`. The env then records every step's abstract
             transition, and at each episode boundary revises the task's static facts from the evidence
-            (under the budget ``attempts``, at most ``max_revisions`` times, ``min_episodes`` apart),
+            (with ``Revision(goals=True)`` also its goal, from the env returns of terminated episodes;
+            under the budget ``attempts``, at most ``max_revisions`` times, ``min_episodes`` apart),
             replans with ``planner`` and shapes with the revised plan's potential (same name, options,
             scale and offset). ``info["planshape"]["revision"]`` is the latest event (a dict) or
             ``None``; ``env.revisions`` holds all; ``env.revision_log(path)`` and
