@@ -285,6 +285,24 @@ def test_unsolvable_revision_keeps_the_last_plan(corridor):
     assert len(cache) == 1  # the unsolvable answer is cached
 
 
+def test_a_dead_end_is_not_proposed_again(corridor):
+    """A removal whose task had no plan is not retried at later boundaries (it used up max_revisions before)."""
+    plan = solve(corridor, "bfs")
+    log = TransitionLog.for_task(corridor)
+    log.record(0, z("at(c0)"), z("at(c1)"))
+    log.record(0, z("at(c0)"), z("at(c0)"), count=DEFAULT_ATTEMPTS)
+    first = revise(corridor, log, plan, episode=0)
+    assert first.plan is None and first.removed == {"adj(c0,c4)"}
+    log.record(1, z("at(c0)"), z("at(c1)"))  # more of the same evidence
+    assert revise(corridor, log, plan, history=[first], episode=1) is None
+    # Other evidence still gets through: the missing link, seen now, is added (and the dead end stays out).
+    for a, b in (("c1", "c2"), ("c2", "c3"), ("c3", "c4")):
+        log.record(2, z(f"at({a})"), z(f"at({b})"))
+    second = revise(corridor, log, plan, history=[first], episode=2)
+    assert second.added == {"adj(c2,c3)"} and not second.removed and second.plan is not None
+    assert not second.restored  # the failed removal never took effect, so nothing is restored
+
+
 def test_replan_cache_is_keyed_on_the_init(corridor):
     cache: dict = {}
     a = revised_task(corridor, add=["adj(c2,c3)"])

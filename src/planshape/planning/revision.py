@@ -889,7 +889,9 @@ def revise(
     With ``params.goals``, the atoms :func:`goal_proposals` proposes are added to the goal
     (``goals_added``); a goal atom an earlier event of ``history`` added is not proposed again
     (also when that event's task had no plan and was not taken up). An event may add goal atoms only.
-    ``None`` is returned when nothing is revised.
+    A fact an earlier event added or removed in vain (its revised task had no plan) is not proposed
+    again: the same evidence would otherwise bring the same dead end at every boundary and use up
+    ``max_revisions``. ``None`` is returned when nothing is revised.
 
     Nothing is revised after ``params.max_revisions`` events in ``history``, nor within
     ``params.min_episodes`` episodes of the last one. The revised task is solved with
@@ -915,12 +917,18 @@ def revise(
         episode = log.last_episode if log.last_episode is not None else 0
     if history and episode - history[-1].episode < params.min_episodes:
         return None
-    removed_before = frozenset().union(*(e.removed for e in history)) - frozenset().union(
-        *(e.restored for e in history))
+    # Only the events that were taken up changed the knowledge; a change whose task had no plan is a
+    # dead end: the same evidence would propose it again at every boundary, so it is not tried again.
+    applied = [e for e in history if e.plan is not None]
+    removed_before = frozenset().union(*(e.removed for e in applied)) - frozenset().union(
+        *(e.restored for e in applied))
     goals_before = frozenset().union(*(e.goals_added for e in history))
+    dead = frozenset().union(*(e.added | e.removed for e in history if e.plan is None))
     found = proposals(task, log, plan, params, predicates=predicates, removed_before=removed_before,
                       goals_before=goals_before)
-    add, remove, goals = found["add"], found["remove"], found["goals"]
+    add = {f: n for f, n in found["add"].items() if f not in dead}
+    remove = {f: n for f, n in found["remove"].items() if f not in dead}
+    goals = found["goals"]
     if not add and not remove and not goals:
         return None
     added, removed, goals_added = frozenset(add), frozenset(remove), frozenset(goals)
