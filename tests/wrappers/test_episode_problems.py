@@ -261,9 +261,10 @@ def test_the_docs_examples_run(capsys):
     page = (ROOT / "docs" / "episode-problems.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", page, flags=re.S)
     # The shape_env example, PDDL text and plan=; the 300-problem precompute, the spawned
-    # workers and the measurement are run by the tests of their own (and the study).
+    # workers, the measurement and revision in vec envs are run by the tests of their own (the
+    # study; tests/test_docs.py).
     runnable = [b for b in blocks if not any(k in b for k in ("precompute(taxi_problems())", "SubprocVecEnv",
-                                                             "run_taxi"))]
+                                                             "run_taxi", "DummyVecEnv"))]
     assert len(runnable) == 3
     namespace: dict = {}
     for block in runnable:

@@ -106,10 +106,10 @@ def test_plan_too_long_adds_the_door_and_shapes_with_the_14_step_plan():
     assert len(env.plan) == 16 and env.revisions == ()
     old_potential = env.potential
     _, info = env.reset(seed=0)
-    assert info["planshape"]["revision"] is None
+    assert "revision" not in info["planshape"]
     infos = _run(env, _through_the_unknown_door(env))
     assert "robot-in(roomb)" in infos[-1]["planshape"]["abstract_state"]
-    assert infos[-1]["planshape"]["revision"] is None  # switch="episode": nothing changes mid-episode
+    assert "revision" not in infos[-1]["planshape"]  # switch="episode": nothing changes mid-episode
     assert env.potential is old_potential
     _, info = env.reset(seed=0)
     rev = info["planshape"]["revision"]
@@ -269,13 +269,13 @@ def test_an_unsolvable_revision_keeps_the_potential_and_warns_once():
     with pytest.warns(UserWarning, match="last solvable plan"):
         _, info = env.reset()
     rev = info["planshape"]["revision"]
-    assert rev["removed"] == ["adj(c0,c4)"] and rev["plan_length"] is None and rev["kept_plan"] is True
+    assert rev["removed"] == ["adj(c0,c4)"] and rev["plan_length"] == len(plan) and rev["kept_plan"] is True
     assert env.potential is potential and env.plan is plan and "adj(c0,c4)" in env.task.init
-    _run(env, [RIGHT, LEFT] * 20)  # at(c1) reaches its budget too: revised again, still unsolvable
+    _run(env, [RIGHT, LEFT] * 20)  # at(c1) reaches its budget too: new evidence, but the same dead end
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         env.reset()
-    assert len(env.revisions) == 2 and env.revisions[1].plan is None and env.potential is potential
+    assert len(env.revisions) == 1 and env.potential is potential  # not tried again
 
 
 def test_switch_step_shapes_the_switching_step_with_both_potentials():
@@ -437,9 +437,9 @@ def test_missing_goal_adds_the_flag_the_reward_asks_for():
     without = _flag_bit(base, "flaga")  # ends with flag A only, then with flags A and B: a pair
     for episode, mask in enumerate((without, without | _flag_bit(base, "flagb"))):
         _, info = env.reset(seed=episode)
-        assert info["planshape"]["revision"] is None
+        assert "revision" not in info["planshape"]
         infos = _run(env, _to_goal_with(base, mask))
-        assert infos[-1]["planshape"]["env_reward"] > 0 and infos[-1]["planshape"]["revision"] is None
+        assert infos[-1]["planshape"]["env_reward"] > 0 and "revision" not in infos[-1]["planshape"]
     ends = env.revision.log.ends()
     assert [e.count for e in ends.values()] == [1, 1] and len(env.revision.log.episodes) == 2
     _, info = env.reset(seed=2)

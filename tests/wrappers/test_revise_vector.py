@@ -71,7 +71,7 @@ def test_each_wrapped_env_revises_from_its_own_experience(maze_prepared, door_wa
     _, info = walker.reset(seed=0)
     assert info["planshape"]["revision"]["added"] == ADDED and len(walker.plan) == 14
     _, info = other.reset(seed=0)
-    assert info["planshape"]["revision"] is None and other.revisions == () and len(other.plan) == 16
+    assert "revision" not in info["planshape"] and other.revisions == () and len(other.plan) == 16
     # The prepared object and the envs wrapped later keep the knowledge as it was read.
     assert len(maze_prepared.plan) == 16 and ADDED[0] not in maze_prepared.task.init
     assert len(maze_prepared.wrap(gym.make(PAIR.env_id), revise=True).plan) == 16
@@ -164,10 +164,10 @@ def test_sync_vector_env_returns_the_revision_in_its_infos(maze_prepared, door_w
         # Episodes end at the door step, so the next step resets: the boundary where revision happens.
         return maze_prepared.wrap(gym.make(PAIR.env_id, max_episode_steps=len(door_walk)), revise=True)
 
-    # Env 0 revises: gymnasium merges its event first, then the others' None (the other order fails, see below).
+    # Env 0 revises; the next test has the revising env after one that does not.
     vec = gym.vector.SyncVectorEnv([make] * n)
     _, infos = vec.reset(seed=0)
-    assert list(infos["planshape"]["revision"]) == [None] * n
+    assert "revision" not in infos["planshape"]  # no env has had an event
     for actions in _scripted(door_walk, {0}, n):
         _, _, terminated, truncated, infos = vec.step(actions)
     assert truncated.all() and not terminated.any()
@@ -176,17 +176,12 @@ def test_sync_vector_env_returns_the_revision_in_its_infos(maze_prepared, door_w
     rev = infos["planshape"]["revision"]
     assert isinstance(rev, dict)  # env 0's event, merged key by key into arrays over the envs
     assert rev["added"][0] == ADDED and rev["plan_length"][0] == 14 and rev["episode"][0] == 0
-    assert list(rev["_added"]) == [True, False, False]  # only env 0 has an event
-    assert infos["planshape"]["_revision"].all()
+    assert list(infos["planshape"]["_revision"]) == [True, False, False]  # only env 0 has an event
     shaped = [vec.envs[i] for i in range(n)]
     assert [len(e.plan) for e in shaped] == [14, 16, 16] and [len(e.revisions) for e in shaped] == [1, 0, 0]
     vec.close()
 
 
-@pytest.mark.xfail(strict=True, raises=AttributeError, reason=(
-    "gymnasium's vector envs merge info['planshape']['revision'] from the envs: an env with an event (a dict) "
-    "after one without (None, an object array) makes _add_info call .get on the array. Needs a revision info "
-    "of one type for all envs (ShapeReward/revising.py)."))
 def test_sync_vector_env_with_the_revising_env_after_one_that_did_not_revise(maze_prepared, door_walk):
     def make() -> gym.Env:
         return maze_prepared.wrap(gym.make(PAIR.env_id, max_episode_steps=len(door_walk)), revise=True)
@@ -197,6 +192,8 @@ def test_sync_vector_env_with_the_revising_env_after_one_that_did_not_revise(maz
         vec.step(actions)
     _, _, _, _, infos = vec.step(np.zeros(2, dtype=int))
     assert infos["planshape"]["revision"]["added"][1] == ADDED
+    assert list(infos["planshape"]["_revision"]) == [False, True]
+    vec.close()
 
 
 def test_sb3_dummy_vec_env_returns_the_revision_in_the_infos(maze_prepared, door_walk):
@@ -209,11 +206,11 @@ def test_sb3_dummy_vec_env_returns_the_revision_in_the_infos(maze_prepared, door
         _, _, dones, infos = vec.step(actions)
     assert dones.all()
     # DummyVecEnv resets an env as its episode ends: the reset's info, with the event, is in reset_infos ...
-    assert [i["planshape"]["revision"] is not None for i in vec.reset_infos] == [False, True, False]
+    assert ["revision" in i["planshape"] for i in vec.reset_infos] == [False, True, False]
     assert vec.reset_infos[1]["planshape"]["revision"]["added"] == ADDED
     # ... and every step's info carries the latest event from then on (one info dict per env).
     _, _, _, infos = vec.step(np.zeros(n, dtype=int))
     assert infos[1]["planshape"]["revision"]["added"] == ADDED and infos[1]["planshape"]["revision"]["episode"] == 0
-    assert infos[0]["planshape"]["revision"] is None and infos[2]["planshape"]["revision"] is None
+    assert "revision" not in infos[0]["planshape"] and "revision" not in infos[2]["planshape"]
     assert [len(e.plan) for e in vec.envs] == [16, 14, 16]
     vec.close()

@@ -64,8 +64,10 @@ def event_record(event: RevisionEvent) -> dict[str, Any]:
 
     Keys: ``episode``, ``added``, ``removed``, ``restored`` (sorted lists of static facts),
     ``goals_added`` (the sorted goal atoms added; empty unless ``Revision(goals=True)``),
-    ``plan_length`` (the new plan's length, ``None`` when the revised task has no plan),
-    ``kept_plan`` (whether the last solvable plan is kept) and ``message``.
+    ``plan_length`` (the length of the plan shaped with from then on: the new plan's, or the kept
+    one's when the revised task has no plan; an int either way, so that vector envs can stack it),
+    ``kept_plan`` (whether the revised task had no plan and the last solvable plan is kept) and
+    ``message``.
     """
     return {
         "episode": event.episode,
@@ -73,7 +75,7 @@ def event_record(event: RevisionEvent) -> dict[str, Any]:
         "removed": sorted(event.removed),
         "restored": sorted(event.restored),
         "goals_added": sorted(event.goals_added),
-        "plan_length": None if event.plan is None else len(event.plan),
+        "plan_length": len(event.current_plan) if event.current_plan is not None else -1,
         "kept_plan": event.plan is None,
         "message": event.message,
     }

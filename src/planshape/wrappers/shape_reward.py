@@ -381,7 +381,10 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         info[INFO_KEY] = dict(self.potential.info(), potential=phi, abstract_state=z)
         if revision is not None:
             revision.start(z)
-            info[INFO_KEY]["revision"] = revision.record
+            # Absent until the first event: vector envs merge info keys across envs by type, so a
+            # None in one env and a dict in another would not merge (gymnasium's _add_info).
+            if revision.latest is not None:
+                info[INFO_KEY]["revision"] = revision.record
         self._phi = phi
         return observation, info
 
@@ -485,7 +488,7 @@ class ShapeReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         facts["shaping"] = shaping
         facts["potential"] = phi_next
         facts["abstract_state"] = z
-        if revision is not None:
+        if revision is not None and revision.latest is not None:
             facts["revision"] = revision.record
         info = info.copy()
         info[INFO_KEY] = facts
