@@ -295,12 +295,25 @@ def test_a_dead_end_is_not_proposed_again(corridor):
     assert first.plan is None and first.removed == {"adj(c0,c4)"}
     log.record(1, z("at(c0)"), z("at(c1)"))  # more of the same evidence
     assert revise(corridor, log, plan, history=[first], episode=1) is None
-    # Other evidence still gets through: the missing link, seen now, is added (and the dead end stays out).
+    # New evidence changes the revised task: the missing link, seen now, is added and the removal made with it.
     for a, b in (("c1", "c2"), ("c2", "c3"), ("c3", "c4")):
         log.record(2, z(f"at({a})"), z(f"at({b})"))
     second = revise(corridor, log, plan, history=[first], episode=2)
-    assert second.added == {"adj(c2,c3)"} and not second.removed and second.plan is not None
+    assert second.added == {"adj(c2,c3)"} and second.removed == {"adj(c0,c4)"} and len(second.plan) == 4
     assert not second.restored  # the failed removal never took effect, so nothing is restored
+
+
+def test_removals_that_leave_no_plan_are_left_out_of_an_addition(corridor):
+    """Observed additions are made alone when the removals proposed with them leave the task without a plan."""
+    blocked = revised_task(corridor, remove=["adj(c1,c2)"])  # the corridor's real c1-c2 link is unknown too
+    plan = solve(blocked, "bfs")  # c0 -> c4 by the invented link
+    log = TransitionLog.for_task(blocked)
+    log.record(0, z("at(c0)"), z("at(c1)"))
+    log.record(0, z("at(c0)"), z("at(c0)"), count=DEFAULT_ATTEMPTS)  # c0 -> c4 refuted: no plan without it
+    log.record(0, z("at(c2)"), z("at(c3)"))  # ... but c2 -> c3 was seen: adj(c2,c3) is added
+    event = revise(blocked, log, plan, episode=0)
+    assert event.added == {"adj(c2,c3)"} and not event.removed and event.plan is not None
+    assert "not removed adj(c0,c4)" in event.message and "adj(c0,c4)" in event.task.init
 
 
 def test_replan_cache_is_keyed_on_the_init(corridor):

@@ -889,9 +889,12 @@ def revise(
     With ``params.goals``, the atoms :func:`goal_proposals` proposes are added to the goal
     (``goals_added``); a goal atom an earlier event of ``history`` added is not proposed again
     (also when that event's task had no plan and was not taken up). An event may add goal atoms only.
-    A fact an earlier event added or removed in vain (its revised task had no plan) is not proposed
-    again: the same evidence would otherwise bring the same dead end at every boundary and use up
-    ``max_revisions``. ``None`` is returned when nothing is revised.
+    When the revised task has no plan and the event also adds facts or goal atoms, the removals
+    (which rest on weaker evidence: a transition never seen) are left out and the additions made
+    alone (the message says which facts were not removed). A revised knowledge an earlier event
+    found to have no plan is not tried again: the same evidence would otherwise bring the same
+    dead end at every boundary and use up ``max_revisions``. ``None`` is returned when nothing is
+    revised.
 
     Nothing is revised after ``params.max_revisions`` events in ``history``, nor within
     ``params.min_episodes`` episodes of the last one. The revised task is solved with
@@ -917,24 +920,43 @@ def revise(
         episode = log.last_episode if log.last_episode is not None else 0
     if history and episode - history[-1].episode < params.min_episodes:
         return None
-    # Only the events that were taken up changed the knowledge; a change whose task had no plan is a
-    # dead end: the same evidence would propose it again at every boundary, so it is not tried again.
+    # Only the events that were taken up changed the knowledge. A revised knowledge found to have no
+    # plan is a dead end: the same evidence would propose it again at every boundary, so it is not
+    # tried again (that used up max_revisions before).
     applied = [e for e in history if e.plan is not None]
     removed_before = frozenset().union(*(e.removed for e in applied)) - frozenset().union(
         *(e.restored for e in applied))
     goals_before = frozenset().union(*(e.goals_added for e in history))
-    dead = frozenset().union(*(e.added | e.removed for e in history if e.plan is None))
+    dead = {(e.task.init, e.task.goal) for e in history if e.plan is None}
     found = proposals(task, log, plan, params, predicates=predicates, removed_before=removed_before,
                       goals_before=goals_before)
-    add = {f: n for f, n in found["add"].items() if f not in dead}
-    remove = {f: n for f, n in found["remove"].items() if f not in dead}
-    goals = found["goals"]
+    add, remove, goals = found["add"], found["remove"], found["goals"]
     if not add and not remove and not goals:
         return None
     added, removed, goals_added = frozenset(add), frozenset(remove), frozenset(goals)
-    restored = added & removed_before
     new_task = revised_task(task, added, removed, goals_added)
-    evidence = {**add, **remove}
+    dropped: frozenset[str] = frozenset()
+    new_plan: Plan | None = None
+    failure = None
+    if (new_task.init, new_task.goal) not in dead:
+        try:
+            new_plan = replan(new_task, planner, timeout, cache=cache)
+        except (UnsolvableError, NoPlanFoundError) as exc:
+            failure = type(exc).__name__
+    if new_plan is None and removed and (added or goals_added):
+        # Removals rest on weaker evidence (a transition never seen) than additions (transitions and
+        # returns seen): when together they leave no plan, the additions are made alone.
+        weaker = revised_task(task, added, (), goals_added)
+        if (weaker.init, weaker.goal) not in dead:
+            try:
+                new_plan = replan(weaker, planner, timeout, cache=cache)
+                new_task, dropped, removed = weaker, removed, frozenset()
+            except (UnsolvableError, NoPlanFoundError):
+                pass
+    if new_plan is None and failure is None:
+        return None  # only dead ends were proposed
+    restored = added & removed_before
+    evidence = {**add, **{f: n for f, n in remove.items() if f in removed}}
     parts = []
     if added:
         parts.append(f"added {', '.join(sorted(added))}" + (f" (restored {', '.join(sorted(restored))})"
@@ -943,12 +965,12 @@ def revise(
         parts.append(f"removed {', '.join(sorted(removed))}")
     if goals_added:
         parts.append(f"added to the goal {', '.join(sorted(goals_added))}")
-    try:
-        new_plan: Plan | None = replan(new_task, planner, timeout, cache=cache)
+    if dropped:
+        parts.append(f"not removed {', '.join(sorted(dropped))} (the task would have no plan)")
+    if new_plan is not None:
         message = f"episode {episode}: {'; '.join(parts)}; new plan of {len(new_plan)} step(s) by {planner}"
-    except (UnsolvableError, NoPlanFoundError) as exc:
-        new_plan = None
-        message = (f"episode {episode}: {'; '.join(parts)}; the revised task has no plan ({type(exc).__name__}), "
+    else:
+        message = (f"episode {episode}: {'; '.join(parts)}; the revised task has no plan ({failure}), "
                    f"so the last solvable plan ({len(plan)} step(s)) is kept")
     return RevisionEvent(
         episode=episode,
