@@ -123,7 +123,8 @@ def test_show_knowledge_revise_adds_the_door_the_world_has(tmp_path, capsys, dra
     assert after.init - before.init == ROOM_EB and before.init <= after.init
     assert kw["plan"].length == 14  # the revised knowledge's plan, through the new door
     err = capsys.readouterr().err
-    assert "added next-to(roomb,roome), next-to(roome,roomb)" in err and "in effect from episode 50" in err
+    # In effect from the episode after the one that saw the door (the generic path's boundary).
+    assert "added next-to(roomb,roome), next-to(roome,roomb)" in err and "in effect from episode 1)" in err
 
 
 @pytest.mark.parametrize(("argv", "shown"), [

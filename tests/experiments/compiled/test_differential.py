@@ -26,12 +26,14 @@ import pytest
 from gymnasium.wrappers import TimeLimit
 
 from paths import FIG5, FLAGS_DOMAIN, FLAGS_PROBLEM
-from planshape import POTENTIALS, ShapeReward, build_potential, load_task, read_plan, solve
+from planshape import POTENTIALS, ShapeReward, build_potential, load_task, read_plan, shape_env, solve
 from planshape.agents import DynaQ, Sarsa, train
 from planshape.envs import PAIRS, FlagMazeEnv, abstract_state, builtin_map_names, flag_maze_abstraction, parse_map
 from planshape.envs.flag_costs import cost_aware_plan
 from planshape.experiments.compiled.engine import Learner, World, run_engine
+from planshape.experiments.compiled.revise import run_with_revision
 from planshape.experiments.compiled.tabulate import abstract_atoms, tabulate
+from planshape.planning.revision import Revision
 from planshape.potentials import PlanPotential, WeightedSum, potential_options
 from planshape.resources import pddl_path
 
@@ -253,3 +255,53 @@ def test_engine_equals_generic_path_with_a_flag_on_the_start_cell():
         res, shaping = assert_engine_equals_generic(env, potential, kind, 80, expect_shaping=kind == "sarsa")
         assert res.flags.min() >= 1  # flag A counts in every episode, even one that never moves onto a flag
         assert shaping.plan_step.max() == 13
+
+
+# ---------------------------------------------------------------------------------------------- revision
+
+REVISION_EPISODES = 60
+
+
+def _generic_revision_run(pair_name, kind, revision, episodes, seed):
+    """Python SARSA / Dyna-Q on ``shape_env(..., revise=revision)``: per-episode results, events, agent."""
+    pair = PAIRS[pair_name]
+    task, plan = pair_knowledge(pair_name)
+    env = shape_env(gym.make(pair.env_id, max_episode_steps=MAX_STEPS), task, plan=plan,
+                    abstraction=flag_maze_abstraction, gamma=GAMMA, potential="plan", scale=1.0, zero_terminal=False,
+                    planner="bfs", revise=revision)
+    base = env.unwrapped
+    agent = _agent(kind, base.observation_space.n, base.action_space.n, np.random.default_rng(seed), {})
+    return train(env, agent, episodes, seed=0), env, agent
+
+
+REVISION_CASES = [
+    *[(k, "plan-too-long", Revision(attempts=150), REVISION_EPISODES) for k in KINDS],  # a door added
+    *[(k, "impossible-transition", Revision(attempts=150), REVISION_EPISODES) for k in KINDS],  # doors removed
+    # evidence that waits: min_count 2, and revisions at least 4 episodes apart
+    *[(k, "impossible-transition", Revision(attempts=150, min_episodes=4, min_count=2), REVISION_EPISODES)
+      for k in KINDS],
+    # a goal atom added: it needs two terminated episodes whose last states differ only in flag B,
+    # which Dyna-Q makes within 250 episodes of 400 steps and SARSA (measured on seeds 1-3, 11) not
+    ("dyna_q", "missing-goal", Revision(attempts=150, goals=True), 250),
+]
+
+
+@pytest.mark.parametrize("kind,pair_name,revision,episodes", REVISION_CASES)
+def test_revision_engine_equals_generic_path(pair_name, kind, revision, episodes):
+    """Both paths revise the same facts after the same episodes and give the same episodes, bit for bit."""
+    ref, env, agent = _generic_revision_run(pair_name, kind, revision, episodes, seed=11)
+    run = run_with_revision(pair_name, Learner(kind, planning_steps=3), episodes, np.random.default_rng(11),
+                            revision=revision, planner="bfs", scale=1.0, zero_terminal=False,
+                            max_episode_steps=MAX_STEPS, knowledge=pair_knowledge(pair_name))
+    generic = [(e.episode + 1, e.added, e.removed, e.goals_added, len(e.plan)) for e in env.revisions]
+    engine = [(r.episode, r.added, r.removed, r.event.goals_added, r.plan_length) for r in run.events]
+    assert engine == generic
+    assert generic, "no revision happened: the comparison would not cover one"
+    assert pair_name != "missing-goal" or any(e[3] for e in generic), "no goal revision to compare"
+    res = run.result
+    np.testing.assert_array_equal(res.steps, ref.steps)
+    np.testing.assert_array_equal(res.env_return, ref.env_return)
+    np.testing.assert_array_equal(res.shaped_return, ref.shaped_return)
+    np.testing.assert_array_equal(res.flags, ref.flags)
+    np.testing.assert_array_equal(res.q, agent.q)
+    assert run.task.init == env.task.init and run.task.goal == env.task.goal

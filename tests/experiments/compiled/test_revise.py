@@ -220,8 +220,8 @@ def test_missing_goal_revision_adds_the_flag_the_reward_asks_for():
     assert first.plan_length == 16  # 13 steps before: into roomB, take flag B, out again
     assert "taken(flagb)" in run.task.goal and "take(flagb,roomb)" in run.plan.actions
     assert run.result.end_z.shape == (300,)
-    # The log's terminal states are the run's terminated episodes before the last chunk (the last is not logged).
-    assert sum(e.count for e in run.log.ends().values()) == int((~run.result.truncated[:250]).sum())
+    # The log's terminal states are the run's terminated episodes.
+    assert sum(e.count for e in run.log.ends().values()) == int((~run.result.truncated).sum())
     # Goal revision off (the default): the same run revises nothing, and is the same run up to the first event.
     off = run_with_revision("missing-goal", Learner("sarsa"), 300, np.random.default_rng(0), chunk=50)
     assert off.events == [] and len(off.plan) == 13

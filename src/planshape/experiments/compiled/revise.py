@@ -1,31 +1,39 @@
-"""Knowledge revision in the compiled engine (issue 14, part 3): a run in chunks, revised between them.
+"""Knowledge revision in the compiled engine (issue 14, part 3): runs made of calls, revised between them.
 
 :func:`run_with_revision` runs a learner on a wrong-knowledge pair (:data:`planshape.envs.PAIRS`)
-in chunks of episodes with the engine's transition counter on
-(:func:`~planshape.experiments.compiled.engine.run_engine` with ``count_transitions=True``).
-Between two chunks it turns the counts so far into a
+as a sequence of engine calls with the transition counter on
+(:func:`~planshape.experiments.compiled.engine.run_engine` with ``counts=`` and ``stop_at=``).
+A call ends after the episode in which new evidence arrives: a change ``z -> z'`` seen
+``min_count`` times, ``attempts`` steps spent in some ``z``, or (with ``Revision(goals=True)``)
+``min_count`` terminated episodes ending in some ``z``; these are exactly the moments at which
+``shape_env(..., revise=...)``'s reviser marks evidence as pending, so both paths revise after the
+same episodes (``tests/experiments/compiled/test_differential.py`` compares them bit for bit).
+Between two calls the counts of the call are added to a
 :class:`~planshape.planning.revision.TransitionLog` (abstract ids to atoms with
-:func:`~planshape.experiments.compiled.tabulate.abstract_atoms`, the time steps per abstract
-state with them; the terminated episodes' last abstract states with their env returns, for goal
-revision, with :func:`log_ends`) and asks :func:`planshape.planning.revision.revise` whether the
-knowledge's static facts (and, with ``Revision(goals=True)``, its goal) should change. On a new
-plan the potential is tabulated again and Fig. 1's ``Max`` memory restarts (all zeros); Q,
-Dyna-Q's model and the generator carry on. A revision takes effect at the next chunk's first
-episode (the boundary); nothing changes inside a chunk.
+:func:`~planshape.experiments.compiled.tabulate.abstract_atoms`; the terminated episodes' last
+states with their env returns, for goal revision, with :func:`log_ends`) and
+:func:`planshape.planning.revision.revise` says whether the knowledge's static facts (and its
+goal) change. On a new plan the potential is tabulated again and Fig. 1's ``Max`` memory restarts
+(all zeros); Q, Dyna-Q's model and the generator carry on. A revision takes effect from the next
+episode (the boundary); nothing changes inside an episode. ``chunk=N`` instead looks only every
+``N`` episodes (fewer looks, later revisions).
 
-The chunks continue one epsilon schedule over the whole run (``episode_offset`` /
-``total_episodes``), so without revision (``revision=None``) the run is bit-identical to one
-:func:`run_engine` call of ``episodes`` episodes.
+The calls continue one epsilon schedule over the whole run (slices of it), so without revision
+(``revision=None``) the run is bit-identical to one :func:`run_engine` call of ``episodes`` episodes.
 
 Two choices to know about. Q is carried over as it is when the potential changes (no correction by
-the change of Φ): what the learner learned under the wrong shaping stays, which matters (on
-impossible-transition, SARSA recovers when the door is removed within ~100 episodes, not when it is
-removed after ~1000). A revision whose task has no plan is recorded (``applied=False``, it counts
-towards ``max_revisions``) but the knowledge, plan and shaping stay as they were.
+the change of Φ): for static potentials a correction Q += Φ_old − Φ_new would make the shaped
+learner behave exactly as before the switch (Wiewiora 2003: shaping by Φ is starting Q at Φ), so the
+new plan would change nothing; without it, what the learner learned under the wrong shaping stays and the switch acts
+like a fresh start of Q by Φ_new − Φ_old (on impossible-transition, SARSA recovers when the door is
+removed within tens of episodes, less often when it is removed after hundreds). A revision whose
+task has no plan is recorded (``applied=False``, it counts towards ``max_revisions``) but the
+knowledge, plan and shaping stay as they were.
 
-The log's per-episode breakdown is per chunk: a chunk's counts are recorded under its last
-episode (``TransitionLog.first_episode`` is then the last episode of the chunk in which a
-transition was first seen). The terminal states are recorded under their own episodes.
+The log's per-episode breakdown is per call: a call's counts are recorded under its last episode
+(``TransitionLog.first_episode`` is then the last episode of the call in which a transition was
+first seen; :func:`~planshape.planning.revision.revise` reads only totals). The terminal states are
+recorded under their own episodes.
 """
 
 from __future__ import annotations
@@ -46,8 +54,6 @@ from planshape.planning.revision import Revision, RevisionEvent, TransitionLog, 
 from planshape.planning.task import Task
 from planshape.resources import pddl_path
 
-#: Episodes per chunk by default (revisions take effect at chunk boundaries).
-DEFAULT_CHUNK = 1000
 #: The default revision parameters (:class:`~planshape.planning.revision.Revision`'s defaults).
 DEFAULT_REVISION = Revision()
 
@@ -385,7 +391,6 @@ def run_with_revision(
 
 
 __all__ = [
-    "DEFAULT_CHUNK",
     "DEFAULT_REVISION",
     "RevisionRecord",
     "RevisionRun",
