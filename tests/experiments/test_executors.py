@@ -152,9 +152,9 @@ def test_ray_writes_the_same_files_as_the_local_pool(cluster, tmp_path):
     assert main([*quick, "--jobs", "2", "--out", str(local)]) == 0
     assert main([*quick, "--executor", "ray", "--address", cluster["address"], "--out", str(ray_out)]) == 0
     npz = _hashes(local)
-    assert len(npz) == 297 and _hashes(ray_out) == npz  # every .npz byte for byte
+    assert len(npz) == 321 and _hashes(ray_out) == npz  # every .npz byte for byte
     assert _meta(ray_out) == _meta(local)
-    assert _rows(ray_out) == _rows(local) and len(_rows(local)) == 297
+    assert _rows(ray_out) == _rows(local) and len(_rows(local)) == 321
     assert _run_files(ray_out) == _run_files(local)  # no temporaries, nothing extra
     assert (ray_out / "report.md").read_bytes() == (local / "report.md").read_bytes()
 

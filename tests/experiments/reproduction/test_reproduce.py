@@ -140,9 +140,9 @@ def paper_like() -> dict:
 
 def test_verdicts_paper_like():
     vs = verdicts(paper_like())
-    assert len(vs) == 22  # the paper's 12 claims and ten rows beyond it
+    assert len(vs) == 26  # the paper's 12 claims and 14 rows beyond it
     got = {v.number: v.verdict for v in vs}
-    expected = {**{i: AGREES for i in range(1, 13)}, **{i: "not run" for i in range(13, 23)}}
+    expected = {**{i: AGREES for i in range(1, 13)}, **{i: "not run" for i in range(13, 27)}}
     assert got == expected, {v.number: (v.verdict, v.explanation) for v in vs}
 
 

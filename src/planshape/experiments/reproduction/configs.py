@@ -39,6 +39,7 @@ from planshape.agents.common import DEFAULT_ALPHA, DEFAULT_EPS_END, DEFAULT_EPS_
 from planshape.agents.dyna_q import DEFAULT_PLANNING_STEPS
 from planshape.envs.maze_map import MAX_EPISODE_STEPS, MAX_RETURN
 from planshape.errors import ConfigurationError
+from planshape.planning.revision import DEFAULT_ATTEMPTS
 
 #: Shaping name -> registered potential name (``None``: no shaping).
 SHAPING_POTENTIALS: dict[str, str | None] = {
@@ -60,7 +61,12 @@ SHAPING_POTENTIALS: dict[str, str | None] = {
     "mdp-shifted": "mdp",
     # Beyond the paper: mdp-vi minus its level Phi(z0), the literal potential shifted to 0 at z0.
     "mdp-relative": "mdp-vi",
+    # Beyond the paper (issue 14): Fig. 1 over the plan, with knowledge revision while learning:
+    # the runner runs it with planshape.experiments.compiled.revise.run_with_revision.
+    "revised": "plan",
 }
+#: Shapings run with knowledge revision (the config's revision_* fields are its parameters).
+REVISED: tuple[str, ...] = ("revised",)
 #: Options a shaping passes to its potential beyond the config's (never filtered: an option the
 #: potential does not take is an error).
 SHAPING_OPTIONS: dict[str, dict[str, Any]] = {"mdp-relative": {"relative": True}}
@@ -108,6 +114,12 @@ class ExperimentConfig:
         max_episode_steps: steps after which an episode is truncated: planshape's safeguard
             (:data:`planshape.envs.MAX_EPISODE_STEPS`), the paper names no limit.
         planner_timeout: seconds for the planner.
+        revision_attempts: for the :data:`REVISED` shapings, the
+            :class:`~planshape.planning.revision.Revision` budget ``attempts`` (time steps in a plan
+            state before its never-seen plan transition counts as refuted).
+        revision_goals: for the :data:`REVISED` shapings, whether goal atoms may be added (``goals``).
+        revision_chunk: for the :data:`REVISED` shapings, ``None`` (revise after any episode that
+            brought new evidence, as ``shape_env(..., revise=...)`` does) or episodes between checks.
     """
 
     name: str
@@ -133,6 +145,9 @@ class ExperimentConfig:
     record_episodes: int = 0
     max_episode_steps: int = MAX_EPISODE_STEPS
     planner_timeout: float = 120.0
+    revision_attempts: int = DEFAULT_ATTEMPTS
+    revision_goals: bool = False
+    revision_chunk: int | None = None
 
     def __post_init__(self) -> None:
         if self.learner not in ("sarsa", "dyna_q"):
@@ -155,9 +170,33 @@ class ExperimentConfig:
                 f"config {self.name!r}: offset={self.offset!r} is not supported for the cost-aware shaping "
                 "(its potential is not built by build_potential); use offset 0 or another shaping"
             )
+        if any(s in REVISED for s in self.shapings):
+            self._check_revision()
         if not isinstance(self.zero_terminal, bool):
             raise ConfigurationError(f"config {self.name!r}: zero_terminal must be True or False, "
                                      f"got {self.zero_terminal!r}")
+
+    def _check_revision(self) -> None:
+        from planshape.planning.revision import Revision
+
+        if self.offset != 0.0 or self.record_episodes:
+            raise ConfigurationError(
+                f"config {self.name!r}: the revised shaping runs without offset and visit recording, got "
+                f"offset={self.offset!r}, record_episodes={self.record_episodes!r}"
+            )
+        try:
+            Revision(attempts=self.revision_attempts, goals=self.revision_goals)
+        except ConfigurationError as exc:
+            raise ConfigurationError(f"config {self.name!r}: {exc}") from None
+        c = self.revision_chunk
+        if c is not None and (isinstance(c, bool) or not isinstance(c, int) or c < 1):
+            raise ConfigurationError(f"config {self.name!r}: revision_chunk must be None or a positive int, got {c!r}")
+
+    def revision(self) -> Any:
+        """The :class:`~planshape.planning.revision.Revision` of the config's revised shapings."""
+        from planshape.planning.revision import Revision
+
+        return Revision(attempts=self.revision_attempts, goals=self.revision_goals)
 
     def to_json(self) -> dict[str, Any]:
         """A JSON-able dict (a callable plan source is named by its qualified name)."""
@@ -266,6 +305,15 @@ def default_configs() -> dict[str, ExperimentConfig]:
         # so none is not run and claim 1 is not re-checked.
         ExperimentConfig("fig3-tie-first", "Fig. 3 with greedy ties broken by the first action", "correct", "sarsa",
                          shapings=SHAPED, tie_break="first"),
+        # Knowledge revision (issue 14, beyond the paper): the four wrong-knowledge worlds with plan
+        # shaping that revises the knowledge while learning; the report borrows none and plan (without
+        # revision) from the paper's configs of the same world and learner.
+        *[
+            c
+            for pair in REVISION_PAIRS
+            for c in _both(f"revise-{pair}", f"{pair} with knowledge revision", pair, shapings=REVISED,
+                           revision_goals=pair == "missing-goal")
+        ],
         # The map is a reconstruction (Fig. 2 is only described): two others, same knowledge.
         *[
             ExperimentConfig(f"fig3-{alt}", f"Fig. 3, 4 on the map reconstruction {alt}", f"correct-{alt}", "sarsa",
@@ -275,6 +323,9 @@ def default_configs() -> dict[str, ExperimentConfig]:
     ]
     return {c.name: c for c in configs}
 
+
+#: The wrong-knowledge worlds run with knowledge revision (configs ``revise-<pair>-sarsa`` / ``-dyna``).
+REVISION_PAIRS: tuple[str, ...] = ("impossible-transition", "plan-too-long", "missing-goal", "wrong-sequence")
 
 #: The other reconstructions of Fig. 2's map (pairs ``correct-<name>``).
 MAP_VARIANTS: tuple[str, ...] = ("alt1", "alt2")
@@ -308,13 +359,14 @@ ALIASES: dict[str, tuple[str, ...]] = {
     "level": LEVEL_CONFIGS,
     "sensitivity": ("fig3-q-init-level", "fig3-q-init-minus-level", "fig3-tie-first"),
     "maps": tuple(f"fig3-{alt}" for alt in MAP_VARIANTS),
+    "revision": tuple(f"revise-{p}-{learner}" for p in REVISION_PAIRS for learner in ("sarsa", "dyna")),
 }
 
 #: What ``--quick`` runs without ``--only``: every config but the sweep's intermediate constants,
 #: so each family has its short form (see ``planshape.cli.reproduce_cmd``).
 QUICK: tuple[str, ...] = tuple(
     n for n in (*ALIASES["paper"], *ALIASES["variants"], *ALIASES["cost-aware"], *ALIASES["sensitivity"],
-                *ALIASES["maps"], "level-control", "level-relative")
+                *ALIASES["maps"], *ALIASES["revision"], "level-control", "level-relative")
 ) + tuple(f"level-{level_name(c)}" for c in QUICK_LEVEL_SWEEP)
 ALIASES["quick"] = QUICK
 
@@ -366,6 +418,8 @@ __all__ = [
     "MAP_VARIANTS",
     "PAPER_EXPERIMENTS",
     "QUICK",
+    "REVISED",
+    "REVISION_PAIRS",
     "SHAPED",
     "SHAPING_OPTIONS",
     "SHAPING_POTENTIALS",

@@ -12,7 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
-from planshape.experiments.reproduction.configs import LEVEL_CONFIGS, LEVEL_SWEEP, ExperimentConfig, level_name
+from planshape.experiments.reproduction.configs import (
+    LEVEL_CONFIGS,
+    LEVEL_SWEEP,
+    REVISION_PAIRS,
+    ExperimentConfig,
+    level_name,
+)
 from planshape.experiments.reproduction.runner import load_run, resolve_level
 from planshape.experiments.stats import final_mean, t_interval
 from planshape.fileio import write_atomic
@@ -171,14 +177,67 @@ def level_plot(out: Path, configs: list[ExperimentConfig], path: Path) -> Path |
     return _save(plt, fig, path)
 
 
+def _revision_episodes(out: Path, c: ExperimentConfig, shaping: str) -> list[np.ndarray]:
+    runs = []
+    for r in range(c.runs):
+        a = load_run(out / "runs" / c.name / shaping / f"run{r}.npz")
+        if a is not None and "revision_episode" in a:
+            runs.append(a["revision_episode"][a["revision_applied"]])
+    return runs
+
+
+def revision_plot(out: Path, configs: list[ExperimentConfig], pair: str, path: Path) -> Path | None:
+    """A wrong-knowledge world with and without knowledge revision: mean return per episode, per learner.
+
+    One panel per learner whose ``revise-<pair>-<learner>`` config ran: the revised shaping's curve
+    next to none and plan of the paper's config of the same world and learner (when they ran), and
+    below the curves a tick per run at each episode from which a revision's knowledge was in effect.
+    ``None`` when no revision config of the pair ran.
+    """
+    by_name = {c.name: c for c in configs}
+    panels = [(lr, by_name[f"revise-{pair}-{lr}"], by_name.get(f"{pair}-{lr}")) for lr in ("sarsa", "dyna")
+              if f"revise-{pair}-{lr}" in by_name]
+    if not panels:
+        return None
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.0 * len(panels), 4.0), squeeze=False)
+    drawn = False
+    for ax, (lr, rev, base) in zip(axes[0], panels, strict=True):
+        lines = [(base, s, s) for s in ("none", "plan") if base is not None and s in base.shapings]
+        lines += [(rev, s, "plan + revision") for s in rev.shapings]
+        for c, s, label in lines:
+            y = _mean_curve(out, c, s, "env_return")
+            if y is not None:
+                x, m = smooth(y)
+                ax.plot(x, m, label=label, lw=1.2)
+                drawn = True
+        marks = _revision_episodes(out, rev, rev.shapings[0])
+        for i, eps in enumerate(marks):
+            # Episodes are 0-based, the axis 1-based and logarithmic.
+            ax.plot(eps + 1, np.full(eps.size, -25.0 - 8.0 * i), "|", color="black", ms=5, mew=0.8,
+                    label="revision in effect (one row per run)" if i == 0 else None)
+        ax.set_xscale("log")
+        ax.set_xlabel("episode (log scale; mean over runs and geometric bins)")
+        ax.set_ylabel("mean return")
+        ax.set_title(f"{pair}, {'SARSA' if lr == 'sarsa' else 'Dyna-Q'}", fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="center right")
+    if not drawn:
+        plt.close(fig)
+        return None
+    return _save(plt, fig, path)
+
+
 def make_plots(out: str | Path, configs: list[ExperimentConfig]) -> list[Path]:
     """Every figure for the configs; returns the files written (into ``out/plots``)."""
     out = Path(out)
     plots = out / "plots"
     written: list[Path | None] = []
     written.append(level_plot(out, configs, plots / "level.png"))
+    for pair in REVISION_PAIRS:
+        written.append(revision_plot(out, configs, pair, plots / f"revision-{pair}.png"))
     for c in configs:
-        if c.name in LEVEL_CONFIGS:  # level.png shows them; a curve per constant would only repeat it
+        if c.name in LEVEL_CONFIGS or c.name.startswith("revise-"):  # level.png / revision-*.png show them
             continue
         label = {"fig3": "fig3", "fig7": "fig7", "plan-too-long-sarsa": "fig8"}.get(c.name, c.name)
         written.append(
@@ -207,4 +266,4 @@ def make_plots(out: str | Path, configs: list[ExperimentConfig]) -> list[Path]:
     return [p for p in written if p is not None]
 
 
-__all__ = ["level_plot", "make_plots", "smooth"]
+__all__ = ["level_plot", "make_plots", "revision_plot", "smooth"]

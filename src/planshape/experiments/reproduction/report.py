@@ -19,6 +19,7 @@ Every verdict is computed from the numbers by the rule written next to it in
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
@@ -79,6 +80,9 @@ class Stat:
     episodes: int = 0
     #: Episodes cut at the step cap, per run (planshape's safeguard; the paper names no limit).
     capped: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    #: Knowledge revision, per run (revised shapings only): ``{"events": [...], "use": {...}}`` as
+    #: the run file's ``revision_events`` / ``revision_use`` hold them (see the runner's ``_run_revised``).
+    revisions: list[dict] = field(default_factory=list)
 
     @property
     def n(self) -> int:
@@ -114,7 +118,7 @@ def collect(out: Path, configs: list[ExperimentConfig]) -> Data:
     data: Data = {}
     for c in configs:
         for s in c.shapings:
-            rets, fls, sts, aucs, early, capped, visits = [], [], [], [], [], [], []
+            rets, fls, sts, aucs, early, capped, visits, revisions = [], [], [], [], [], [], [], []
             episodes = 0
             for r in range(c.runs):
                 a = load_run(out / "runs" / c.name / s / f"run{r}.npz")
@@ -132,10 +136,13 @@ def collect(out: Path, configs: list[ExperimentConfig]) -> Data:
                     visits.append(
                         {"abstract": int(a["visited_abstract"].sum()), "states": int(a["visited_states"].sum())}
                     )
+                if "revision_events" in a:
+                    revisions.append({"events": [json.loads(str(e)) for e in a["revision_events"]],
+                                      "use": json.loads(str(a["revision_use"]))})
             if rets:
                 data[(c.name, s)] = Stat(
                     np.array(rets), np.array(fls), np.array(sts), float(np.mean(aucs)), visits,
-                    float(np.mean(early)), episodes, np.array(capped, dtype=np.int64),
+                    float(np.mean(early)), episodes, np.array(capped, dtype=np.int64), revisions,
                 )
     return data
 
@@ -915,8 +922,208 @@ def _c22(d: Data) -> Verdict:
     return v
 
 
+# ----------------------------------------------------------------------------- knowledge revision
+
+
+@cache
+def expected_revision(pair: str) -> tuple[frozenset[str], frozenset[str], frozenset[str]]:
+    """What revision should find on a pair: ``(doors to add, doors to remove, goal atoms to add)``.
+
+    Computed from the data, not typed in: the world's doors are the ``next-to`` facts of the map's
+    area adjacency (:meth:`~planshape.envs.maze_map.FlagMap.area_adjacency`), the knowledge's are the
+    ``next-to`` facts of the pair's problem; the goal should ask for every flag of the map.
+    """
+    from planshape.envs import get_pair, load_map
+    from planshape.experiments.reproduction.runner import _task
+
+    p = get_pair(pair)
+    fmap = load_map(p.map_name)
+    task = _task(p.domain, p.problem)
+    world = {f"next-to({a.lower()},{b.lower()})" for a, b in fmap.area_adjacency()}
+    known = {a for a in task.init if a.startswith("next-to(")}
+    goals = {f"taken({f.lower()})" for f in fmap.flag_names} - set(task.goal)
+    return frozenset(world - known), frozenset(known - world), frozenset(goals)
+
+
+def _changes(run: dict) -> tuple[frozenset[str], frozenset[str], frozenset[str]]:
+    """The net ``(added, removed, goals added)`` of a run's applied revisions."""
+    added: set[str] = set()
+    removed: set[str] = set()
+    goals: set[str] = set()
+    for e in run["events"]:
+        if not e["applied"]:
+            continue
+        # A fact restored after its removal (or removed after its addition) is no net change.
+        for f in e["added"]:
+            if f in removed:
+                removed.discard(f)
+            else:
+                added.add(f)
+        for f in e["removed"]:
+            if f in added:
+                added.discard(f)
+            else:
+                removed.add(f)
+        goals.update(e.get("goals_added", ()))
+    return frozenset(added), frozenset(removed), frozenset(goals)
+
+
+def _complete_at(run: dict, expected: tuple[frozenset[str], frozenset[str], frozenset[str]]) -> int | None:
+    """The first episode from which every expected change was in effect (``None``: never)."""
+    if not any(expected):
+        return None
+    partial: dict = {"events": []}
+    for e in run["events"]:
+        partial["events"].append(e)
+        a, r, g = _changes(partial)
+        if expected[0] <= a and expected[1] <= r and expected[2] <= g:
+            return int(e["episode"])
+    return None
+
+
+def _fmt_facts(facts: frozenset[str]) -> str:
+    return ", ".join(sorted(facts)) if facts else "none"
+
+
+def _revision_facts(st: Stat, pair: str) -> tuple[int, str]:
+    """Runs whose net revision is exactly the expected one, and a sentence with the median episode."""
+    exp = expected_revision(pair)
+    right = sum(_changes(r) == exp for r in st.revisions)
+    when = [e for e in (_complete_at(r, exp) for r in st.revisions) if e is not None]
+    n_events = [len(r["events"]) for r in st.revisions]
+    what = []
+    for label, facts in zip(("add", "remove", "goal"), exp, strict=True):
+        if facts:
+            what.append(f"{label} {_fmt_facts(facts)}")
+    wrong = sorted({f for r in st.revisions for part in _changes(r) for f in part
+                    if f not in exp[0] | exp[1] | exp[2]})
+    text = f"expected: {'; '.join(what) or 'nothing to revise'}; exactly that in {right}/{st.n} runs"
+    if when:
+        text += (f", in effect from episode {int(np.median(when))} (median; range {min(when)}-{max(when)}, "
+                 f"{len(when)} runs)")
+    text += f"; revisions per run {min(n_events, default=0)}-{max(n_events, default=0)}"
+    if wrong:
+        text += f"; other facts changed: {', '.join(wrong)}"
+    return right, text
+
+
+def _route_use(st: Stat, facts: frozenset[str]) -> tuple[int, str]:
+    """Runs whose final window uses the added facts at least once per episode on average."""
+    per_ep = []
+    for r in st.revisions:
+        use = r["use"]
+        n = sum(use["facts"].get(f, 0) for f in facts)
+        per_ep.append(n / max(1, use["final_window"]))
+    k = sum(x >= 1.0 for x in per_ep)
+    med = float(np.median(per_ep)) if per_ep else 0.0
+    return k, f"final route uses {_fmt_facts(facts)} in {k}/{len(per_ep)} runs (median {med:.2f} uses per episode)"
+
+
+def _revision_row(number: int, pair: str, claim: str, rule: str,
+                  judge: Callable[[Data, str, str], tuple[list[bool], list[str]]]) -> Rule:
+    """A knowledge-revision row: ``judge(d, learner, config)`` gives the checks and the sentences per learner."""
+
+    def row(d: Data) -> Verdict:
+        v = Verdict(number, claim, "not in the paper (its conclusion leaves overcoming wrong knowledge to future "
+                    "work; Efthymiadis, Devlin & Kudenko 2016 revise the flag domain's knowledge)", "", NOT_RUN, rule)
+        checks, parts = [], []
+        for learner in ("sarsa", "dyna"):
+            rev = (f"revise-{pair}-{learner}", "revised")
+            if rev not in d:
+                continue
+            c, p = judge(d, learner, f"{pair}-{learner}")
+            checks += c
+            parts.append(f"{learner}: " + "; ".join(p))
+        if not checks:
+            return v
+        v.measured = ". ".join(parts)
+        v.verdict = _grade(sum(checks), len(checks))
+        if v.verdict != AGREES:
+            v.explanation = f"{sum(checks)} of {len(checks)} checks hold."
+        return v
+
+    return row
+
+
+def _without(d: Data, config: str) -> str:
+    parts = [f"{s} {_desc(d[(config, s)])}" for s in ("none", "plan") if (config, s) in d]
+    return "without revision: " + ("; ".join(parts) if parts else "not run")
+
+
+def _judge_impossible(d: Data, learner: str, config: str) -> tuple[list[bool], list[str]]:
+    st = d[(f"revise-impossible-transition-{learner}", "revised")]
+    right, facts = _revision_facts(st, "impossible-transition")
+    checks, parts = [right == st.n], [f"with revision {_desc(st)}", facts, _without(d, config)]
+    ref = ("fig3" if learner == "sarsa" else "fig7", "plan")
+    if learner == "sarsa" and ref in d:
+        ok = st.ret >= 0.95 * d[ref].ret
+        checks.append(ok)
+        parts.append(f"correct world plan {d[ref].ret:.1f}: within 5 % {'yes' if ok else 'no'}")
+    return checks, parts
+
+
+def _judge_too_long(d: Data, learner: str, config: str) -> tuple[list[bool], list[str]]:
+    st = d[(f"revise-plan-too-long-{learner}", "revised")]
+    right, facts = _revision_facts(st, "plan-too-long")
+    used, route = _route_use(st, expected_revision("plan-too-long")[0])
+    return [right == st.n, used == st.n], [f"with revision {_desc(st)}", facts, route, _without(d, config)]
+
+
+def _judge_missing_goal(d: Data, learner: str, config: str) -> tuple[list[bool], list[str]]:
+    st = d[(f"revise-missing-goal-{learner}", "revised")]
+    right, facts = _revision_facts(st, "missing-goal")
+    return [right == st.n], [f"with goal revision {_desc(st)}", facts, _without(d, config)]
+
+
+def _judge_wrong_sequence(d: Data, learner: str, config: str) -> tuple[list[bool], list[str]]:
+    st = d[(f"revise-wrong-sequence-{learner}", "revised")]
+    quiet = sum(not r["events"] for r in st.revisions)
+    tried = sorted({f"{'applied' if e['applied'] else 'tried, no plan'}: "
+                    + ", ".join([*(f"-{f}" for f in e["removed"]), *(f"+{f}" for f in e["added"]),
+                                 *(f"goal {f}" for f in e["goals_added"])])
+                    for r in st.revisions for e in r["events"]})
+    parts = [f"with revision {_desc(st)}", f"runs with no revision {quiet}/{st.n}"]
+    if tried:
+        parts.append("revisions made (false evidence): " + "; ".join(tried))
+    return [quiet == st.n], [*parts, _without(d, config)]
+
+
+_REVISION_RULE = (
+    "beyond the paper (issue 14), so the verdict is about our expectation. The expected revision is computed from the "
+    "data: the world's doors (the map's area adjacency) against the knowledge's next-to facts, and the map's flags "
+    "against the goal. Configs revise-<world>-sarsa/-dyna: plan shaping with knowledge revision (Revision()'s "
+    "defaults: attempts 2000; revised after any episode with new evidence, 10 runs); none and plan without "
+    "revision come from the paper's config of the same world and learner. "
+)
+
+REVISION_RULES: list[Rule] = [
+    _revision_row(
+        23, "impossible-transition", "Knowledge revision, impossible transition: the refuted door is removed and "
+        "SARSA no longer fails",
+        _REVISION_RULE + "Checks: every run's net revision is exactly the expected one (for each learner), and "
+        "SARSA's final return with revision is within 5 % of the correct world's (fig3, plan). agrees if all hold; "
+        "partly if some; else disagrees", _judge_impossible),
+    _revision_row(
+        24, "plan-too-long", "Knowledge revision, plan too long: the roomE-roomB shortcut is added and the final "
+        "route uses it",
+        _REVISION_RULE + "Checks per learner: every run's net revision is exactly the expected one, and every run's "
+        "final window uses an added door at least once per episode on average (steps explained by an action that "
+        "needs the fact). agrees if all hold; partly if some; else disagrees", _judge_too_long),
+    _revision_row(
+        25, "missing-goal", "Knowledge revision, missing goal: goal revision adds the sixth flag to the goal",
+        _REVISION_RULE + "Goal revision is on in these configs (Revision(goals=True)). Check per learner: every run "
+        "adds exactly the missing goal atom and changes no door. agrees if all hold; partly if some; else "
+        "disagrees", _judge_missing_goal),
+    _revision_row(
+        26, "wrong-sequence", "Knowledge revision, wrong sequence: nothing to revise (the knowledge is right, the "
+        "costs are not; see row 13)",
+        _REVISION_RULE + "Check per learner: no run revises anything (the doors and goal are right; the plan's "
+        "order is costly at the low level, which revision of facts cannot see: row 13's cost-aware plan is the "
+        "repair). agrees if it holds; partly if for one learner; else disagrees", _judge_wrong_sequence),
+]
+
 #: Extra rows beyond the paper's claims; each a rule over the same data.
-EXTRA_RULES: list[Rule] = [_c13, _c14, _c15, _c16, _c17, _c18, _c19, _c20, _c21, _c22]
+EXTRA_RULES: list[Rule] = [_c13, _c14, _c15, _c16, _c17, _c18, _c19, _c20, _c21, _c22, *REVISION_RULES]
 
 
 def verdicts(d: Data) -> list[Verdict]:
@@ -1038,11 +1245,13 @@ def write_report(out: str | Path, configs: list[ExperimentConfig], extra: str = 
 __all__ = [
     "EARLY_FRACTION",
     "EXTRA_RULES",
+    "REVISION_RULES",
     "RULES",
     "Stat",
     "Verdict",
     "collect",
     "early_window",
+    "expected_revision",
     "tie_at_optimum",
     "verdicts",
     "worse",

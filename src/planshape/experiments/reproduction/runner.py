@@ -61,6 +61,7 @@ from planshape.experiments.compiled.tabulate import world_of
 from planshape.experiments.executors import WORKER_SETUP, Executor, LocalExecutor, available_cpus, parent_gone
 from planshape.experiments.reproduction.configs import (
     LEVEL,
+    REVISED,
     SHAPING_OPTIONS,
     SHAPING_POTENTIALS,
     ExperimentConfig,
@@ -89,6 +90,8 @@ class Job:
     meta: dict[str, Any]
     fingerprint: str = ""
     base_seed: int = DEFAULT_SEED
+    #: the config, when the shaping is one of configs.REVISED (run with knowledge revision), else ``None``
+    revision: ExperimentConfig | None = None
 
     def path(self, out: Path) -> Path:
         """The run's ``.npz`` file."""
@@ -400,6 +403,7 @@ def expand(configs: Iterable[ExperimentConfig], base_seed: int = DEFAULT_SEED) -
                         meta,
                         fp,
                         int(base_seed),
+                        c if s in REVISED else None,
                     )
                 )
     return jobs
@@ -455,7 +459,11 @@ def compute_job(job: Job, shaping: Shaping | None = None) -> RunResult:
     t0 = time.perf_counter()
     world = _world(job.map_name, job.max_episode_steps)
     rng = np.random.default_rng(np.random.SeedSequence(list(job.seed)))
-    res = run_engine(world, job.shaping, job.learner, job.episodes, rng, record_episodes=job.record_episodes)
+    extra: dict[str, np.ndarray] = {}
+    if job.revision is not None:
+        res, extra = _run_revised(job, rng)
+    else:
+        res = run_engine(world, job.shaping, job.learner, job.episodes, rng, record_episodes=job.record_episodes)
     seconds = time.perf_counter() - t0
     arrays: dict[str, np.ndarray] = {
         "env_return": res.env_return.astype(np.float64),
@@ -469,9 +477,60 @@ def compute_job(job: Job, shaping: Shaping | None = None) -> RunResult:
         arrays["entries"] = res.visits.entries.astype(np.int64)
         arrays["visited_abstract"] = res.visits.visited_abstract
         arrays["visited_states"] = res.visits.visited_states
+    arrays.update(extra)
     if parent_gone():  # an orphan's result reaches no one (the engine holds the GIL, so the watcher may be late)
         os._exit(1)
     return RunResult(arrays, seconds, os.getpid())
+
+
+#: Plans of revised tasks, by revised knowledge (see planshape.planning.revision.replan), per worker process.
+_REPLANS: dict = {}
+
+
+def _run_revised(job: Job, rng: np.random.Generator) -> tuple[Any, dict[str, np.ndarray]]:
+    """Run a revised-shaping job (:func:`~planshape.experiments.compiled.revise.run_with_revision`).
+
+    Returns the engine result and the run's revision arrays: ``revision_episode`` (``int64[k]``, the
+    first episode with each revision's knowledge), ``revision_applied`` (``bool[k]``, whether it
+    changed the plan), ``revision_events`` (one JSON object per revision: ``episode``, ``added``,
+    ``removed``, ``goals_added``, ``evidence``, ``plan_length``, ``applied``) and ``revision_use`` (a
+    JSON object: for every static fact of the final knowledge that a revision added, the steps of the
+    final window explained by an action that needs it; and ``final_window``, its episodes).
+    """
+    from planshape.experiments.compiled.revise import run_with_revision
+    from planshape.experiments.stats import final_window
+    from planshape.planning.revision import support
+
+    c = job.revision
+    assert c is not None
+    task, plan, _ = plan_for(c)
+    window = final_window(job.episodes)
+    run = run_with_revision(
+        c.pair, job.learner, job.episodes, rng, chunk=c.revision_chunk, revision=c.revision(), planner=c.planner,
+        scale=c.scale, max_return=c.max_return, zero_terminal=c.zero_terminal, max_episode_steps=c.max_episode_steps,
+        timeout=c.planner_timeout, cache=_REPLANS, knowledge=(task, plan), final_window=window,
+    )
+    records = []
+    for r in run.events:
+        records.append(json.dumps({
+            "episode": r.episode,
+            "added": sorted(r.added),
+            "removed": sorted(r.removed),
+            "goals_added": sorted(r.goals_added),
+            "evidence": {k: int(v) for k, v in sorted(r.event.evidence.items())},
+            "plan_length": r.plan_length,
+            "applied": r.applied,
+        }, sort_keys=True))
+    added = frozenset().union(*(r.added for r in run.events if r.applied)) & run.task.init
+    used = support(run.task, run.final_log, predicates=ABSTRACT_PREDICATES) if added else {}
+    use = {"final_window": window, "facts": {f: int(used.get(f, 0)) for f in sorted(added)}}
+    extra = {
+        "revision_episode": np.array([r.episode for r in run.events], dtype=np.int64),
+        "revision_applied": np.array([r.applied for r in run.events], dtype=np.bool_),
+        "revision_events": np.array(records, dtype=np.str_),
+        "revision_use": np.array(json.dumps(use, sort_keys=True), dtype=np.str_),
+    }
+    return run.result, extra
 
 
 def write_run(job: Job, out: Path, result: RunResult) -> dict[str, Any]:
