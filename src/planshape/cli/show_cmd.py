@@ -153,11 +153,9 @@ def _potential(name: str, task: Any, plan: Any, scale: float | str, max_return: 
     return build_potential(name, task, plan, scale=scale, max_return=max_return, predicates=predicates, **options)
 
 
-def run_flags(args: argparse.Namespace) -> int:
-    """Run ``planshape show flags``."""
-    from planshape.envs import ABSTRACT_PREDICATES, get_pair, load_map
-    from planshape.envs.draw import check_flags, draw_maze, plan_areas, save_png
-    from planshape.planning import load_task
+def _maze_knowledge(args: argparse.Namespace) -> tuple[Any, Any, str, str, str | None, str]:
+    """``(pair or None, map, domain, problem, the pair's plan file or None, a name for messages)`` of --pair / --map."""
+    from planshape.envs import get_pair, load_map
     from planshape.resources import pddl_path
 
     if args.map is None and (args.domain is not None or args.problem is not None):
@@ -166,13 +164,20 @@ def run_flags(args: argparse.Namespace) -> int:
         fmap = load_map(args.map)
         domain = args.domain or str(pddl_path("flags/domain.pddl"))
         problem = args.problem or str(pddl_path("flags/problem.pddl"))
-        default_file, what = None, f"map {args.map}"
-    else:
-        pair = get_pair(args.pair or "correct")
-        fmap = load_map(pair.map_name)
-        domain, problem = str(pddl_path(pair.domain)), str(pddl_path(pair.problem))
-        default_file = str(pddl_path(pair.plan_file)) if pair.plan_file else None
-        what = f"pair {pair.name}"
+        return None, fmap, domain, problem, None, f"map {args.map}"
+    pair = get_pair(args.pair or "correct")
+    plan_file = str(pddl_path(pair.plan_file)) if pair.plan_file else None
+    return (pair, load_map(pair.map_name), str(pddl_path(pair.domain)), str(pddl_path(pair.problem)), plan_file,
+            f"pair {pair.name}")
+
+
+def run_flags(args: argparse.Namespace) -> int:
+    """Run ``planshape show flags``."""
+    from planshape.envs import ABSTRACT_PREDICATES
+    from planshape.envs.draw import check_flags, draw_maze, plan_areas, save_png
+    from planshape.planning import load_task
+
+    _, fmap, domain, problem, default_file, what = _maze_knowledge(args)
     flags = check_flags(fmap, [f for f in args.flags.split(",") if f.strip()])
     inputs = [domain, problem] + ([args.plan_file] if args.plan_file is not None else [])
     check_outputs([args.out], inputs=inputs)
@@ -245,32 +250,17 @@ def _changes(before: Any, after: Any) -> str:
 
 def run_knowledge(args: argparse.Namespace) -> int:
     """Run ``planshape show knowledge``."""
-    from planshape.envs import get_pair, load_map
     from planshape.envs.draw import draw_knowledge, next_to_pairs, save_png
     from planshape.errors import NoPlanFoundError, UnsolvableError
     from planshape.planning import get_backend, load_task, solve
-    from planshape.resources import pddl_path
 
-    if args.map is None and (args.domain is not None or args.problem is not None):
-        raise ConfigurationError("--domain and --problem go with --map (a --pair brings its own knowledge)")
     if args.revise and args.map is not None:
         raise ConfigurationError("--revise runs on a --pair (its world and knowledge); with --map use --revised")
     if not args.revise and (args.episodes is not None or args.seed is not None):
         raise ConfigurationError("--episodes and --seed go with --revise")
     if args.planner is not None:
         get_backend(args.planner)  # an unknown name fails now, not after a run that may never replan
-    pair = None
-    if args.map is not None:
-        fmap = load_map(args.map)
-        domain = args.domain or str(pddl_path("flags/domain.pddl"))
-        problem = args.problem or str(pddl_path("flags/problem.pddl"))
-        default_file, what = None, f"map {args.map}"
-    else:
-        pair = get_pair(args.pair or "correct")
-        fmap = load_map(pair.map_name)
-        domain, problem = str(pddl_path(pair.domain)), str(pddl_path(pair.problem))
-        default_file = str(pddl_path(pair.plan_file)) if pair.plan_file else None
-        what = f"pair {pair.name}"
+    pair, fmap, domain, problem, default_file, what = _maze_knowledge(args)
     inputs = [domain, problem] + ([args.revised] if args.revised is not None else [])
     check_outputs([args.out], inputs=inputs)
     with reading(domain, problem):

@@ -208,6 +208,17 @@ def _grade(passed: int, total: int) -> str:
     return PARTLY if passed > 0 else DISAGREES
 
 
+def _judged(v: Verdict, checks: list[bool], measured: str) -> Verdict:
+    """``v`` graded by its checks (all: agrees, some: partly, none: disagrees); unchanged (not run) without any."""
+    if not checks:
+        return v
+    v.measured = measured
+    v.verdict = _grade(sum(checks), len(checks))
+    if v.verdict != AGREES:
+        v.explanation = f"{sum(checks)} of {len(checks)} checks hold."
+    return v
+
+
 def _need(d: Data, *keys: tuple[str, str]) -> bool:
     return all(k in d for k in keys)
 
@@ -652,13 +663,7 @@ def _c13(d: Data) -> Verdict:
             x, b = d[ca], d[f5]
             checks.append(x.ret >= b.ret - 30)
             parts.append(f"correct {learner}: cost-aware {_desc(x)}; Fig. 5 plan {_desc(b)}")
-    if not checks:
-        return v
-    v.measured = "; ".join(parts)
-    v.verdict = _grade(sum(checks), len(checks))
-    if v.verdict != AGREES:
-        v.explanation = f"{sum(checks)} of {len(checks)} checks hold."
-    return v
+    return _judged(v, checks, "; ".join(parts))
 
 
 def _recheck(number: int, title: str, paper: str, rule: str, claims: list[Rule],
@@ -1034,13 +1039,7 @@ def _revision_row(number: int, pair: str, claim: str, rule: str,
             c, p = judge(d, learner, f"{pair}-{learner}")
             checks += c
             parts.append(f"{learner}: " + "; ".join(p))
-        if not checks:
-            return v
-        v.measured = ". ".join(parts)
-        v.verdict = _grade(sum(checks), len(checks))
-        if v.verdict != AGREES:
-            v.explanation = f"{sum(checks)} of {len(checks)} checks hold."
-        return v
+        return _judged(v, checks, ". ".join(parts))
 
     return row
 
