@@ -45,6 +45,7 @@ from planshape.planning import (
     validate_plan,
 )
 from planshape.planning.readers import ProblemSpec
+from planshape.planning.revision import Revision, RevisionEvent
 from planshape.potentials import (
     POTENTIALS,
     EpisodePotential,
@@ -94,6 +95,8 @@ __all__ = [
     "PreparedShaping",
     "EpisodePotential",
     "ProblemSpec",
+    "Revision",
+    "RevisionEvent",
     "GoalCountPotential",
     "GroundAction",
     "MDPPathPotential",
