@@ -29,14 +29,8 @@ from planshape.potentials.base import Potential, WeightedSum
 from planshape.potentials.episode import DEFAULT_CACHE_SIZE, EpisodePotential, ProblemLike
 from planshape.potentials.registry import build_potential, check_offset, get_potential_spec, with_offset
 from planshape.potentials.registry import potential_options as options_of
+from planshape.wrappers.revising import attach_revision, check_revision_request, has_potential_objects
 from planshape.wrappers.shape_reward import ShapeReward, check_gamma
-
-#: How :meth:`PreparedShaping.wrap` checks ``revise=`` (``"check"``, shape_env's own check) and attaches a
-#: reviser (``"attach"``, :func:`planshape.wrappers.revising.attach_revision`). planshape.wrappers.shape_env,
-#: above this module and planshape.wrappers.revising, fills it in when it is imported (and importing this
-#: module imports the planshape.wrappers package, hence shape_env). This module cannot import revising:
-#: revising refers to PotentialRecipe (for type checking), and tests/test_layering.py forbids import cycles.
-_REVISION_HOOKS: dict[str, Callable[..., Any]] = {}
 
 #: What ``problem`` may be: a file, PDDL text, a spec, or a function of the episode's start.
 ProblemArg = str | Path | ProblemSpec | Mapping[str, Any] | Callable[[Any, Mapping[str, Any]], ProblemLike] | None
@@ -154,8 +148,8 @@ class PreparedShaping:
         wrapper = self._wrap(env, self.new_potential())
         if params is not None:
             source = _RevisionSource(self.task, self.recipe, self.revision_plan())
-            _REVISION_HOOKS["attach"](wrapper, source, params, switch=switch, revision_log=revision_log,
-                                      planner=self.planner, timeout=self.timeout)
+            attach_revision(wrapper, source, params, switch=switch, revision_log=revision_log,
+                            planner=self.planner, timeout=self.timeout)
         return wrapper
 
     def revision_plan(self) -> Plan:
@@ -184,7 +178,7 @@ class PreparedShaping:
         # Without a recipe (an object made by hand, not by prepare_shaping) the potential cannot be rebuilt:
         # it is refused as the Potential object it is.
         potential = self.recipe.potential if self.recipe is not None else self.potential
-        return _REVISION_HOOKS["check"](revise, switch, revision_log, problem, potential)
+        return check_revision_request(revise, switch, revision_log, problem, potential)
 
     def _wrap(self, env: gym.Env, potential: Potential) -> ShapeReward:
         # shape_env hands its one-shot object's own potential here (so a Potential object
@@ -367,7 +361,7 @@ class PotentialRecipe:
         """Whether the potential is made from names (a Potential object given as such cannot be rebuilt)."""
         names = _names_in(self.potential)
         return bool(names) and not isinstance(self.potential, Potential) and not (
-            isinstance(self.potential, dict | list | tuple) and _has_objects(self.potential))
+            isinstance(self.potential, dict | list | tuple) and has_potential_objects(self.potential))
 
     def build(self, task: Task, plan: Plan | Callable[[], Plan] | None) -> Potential:
         """The potential for ``task`` and ``plan`` (a Plan, or a function giving one when it is needed)."""
@@ -383,14 +377,6 @@ class PotentialRecipe:
                                    predicates=self.predicates, **options)
 
         return with_offset(potential_from_spec(self.potential, build_one), self.offset)
-
-
-def _has_objects(spec: Any) -> bool:
-    """Whether a weighted combination holds a Potential object (which cannot be rebuilt)."""
-    # Malformed pairs are potential_from_spec's to refuse, with its message: skipped here.
-    pairs = spec.keys() if isinstance(spec, dict) else (
-        p[1] for p in spec if isinstance(p, tuple | list) and len(p) == 2)
-    return any(isinstance(p, Potential) for p in pairs)
 
 
 def _prepare_episode(

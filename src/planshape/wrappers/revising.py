@@ -21,9 +21,9 @@ from planshape.fileio import write_text_atomic
 from planshape.planning.plan import Plan
 from planshape.planning.revision import Revision, RevisionEvent, TransitionLog, replan, revise, write_problem
 from planshape.planning.task import Task
+from planshape.potentials.base import Potential
 
 if TYPE_CHECKING:
-    from planshape.wrappers.prepared import PotentialRecipe
     from planshape.wrappers.shape_reward import ShapeReward
 
 #: The values of ``switch=``: when a new plan's potential takes over.
@@ -89,7 +89,9 @@ class KnowledgeReviser:
             ``min_episodes``, ...).
         task: the knowledge the shaping starts from.
         plan: its plan.
-        recipe: how the potential is built (rebuilt for each revised task and plan).
+        recipe: how the potential is built, a :class:`~planshape.wrappers.prepared.PotentialRecipe` (its
+            ``build(task, plan)`` is called for each revised task and plan; typed ``Any`` here because
+            prepared.py imports this module).
         planner: the planner backend to replan with; ``timeout`` its time-out.
         predicates: the observed predicates (the abstraction's, else the task's fluent ones).
         switch: ``"episode"`` (a new potential from the next episode on) or ``"step"`` (from the step
@@ -104,7 +106,7 @@ class KnowledgeReviser:
         cache: the replanning cache (plans by revised initial state).
     """
 
-    def __init__(self, params: Revision, task: Task, plan: Plan, recipe: PotentialRecipe, *, planner: str,
+    def __init__(self, params: Revision, task: Task, plan: Plan, recipe: Any, *, planner: str,
                  timeout: float | None, predicates: Any, switch: str = "episode",
                  log_path: str | Path | None = None) -> None:
         self.params = params
@@ -235,6 +237,42 @@ def check_revision_options(revise: Any, switch: Any, revision_log: Any) -> Revis
     return params
 
 
+def has_potential_objects(spec: Any) -> bool:
+    """Whether a weighted combination (``{potential: weight}`` or ``[(weight, potential)]``) holds a Potential object.
+
+    Such a combination cannot be rebuilt for a revised task. Malformed pairs are skipped here (they are
+    :func:`~planshape.wrappers.prepared.potential_from_spec`'s to refuse, with its message).
+    """
+    if not isinstance(spec, dict | list | tuple):
+        return False
+    pairs = spec.keys() if isinstance(spec, dict) else (
+        p[1] for p in spec if isinstance(p, tuple | list) and len(p) == 2)
+    return any(isinstance(p, Potential) for p in pairs)
+
+
+def check_revision_request(revise: Any, switch: Any, revision_log: Any, problem: Any,
+                           potential: Any) -> Revision | None:
+    """The revision arguments checked before anything is read or planned; ``revise`` as a Revision or None.
+
+    Used by :func:`~planshape.wrappers.shape_env`, ``ShapeRewardFromPDDL`` and ``PreparedShaping.wrap``.
+
+    Raises:
+        ConfigurationError: a bad ``revise``, ``switch`` or ``revision_log``; a problem function (each
+            episode has its own knowledge); a Potential object, alone or in a combination (it cannot be
+            rebuilt for a revised task).
+    """
+    params = check_revision_options(revise, switch, revision_log)
+    if params is None:
+        return None
+    if problem is not None and callable(problem) and not isinstance(problem, dict):
+        raise ConfigurationError("revise= needs one fixed task; with a problem function each episode has its own "
+                                 f"knowledge, which is not revised (problem={problem!r:.60})")
+    if isinstance(potential, Potential) or has_potential_objects(potential):
+        raise ConfigurationError("revise= rebuilds the potential for each revised task, so potential must be a name "
+                                 f"or {{name: weight}} of names, not a Potential object ({potential!r:.60})")
+    return params
+
+
 def attach_revision(wrapper: ShapeReward, prepared: Any, revise_arg: Any, *, switch: str = "episode",
                     revision_log: str | Path | None = None, planner: str = "fast-downward-opt",
                     timeout: float | None = 60.0) -> ShapeReward:
@@ -267,6 +305,8 @@ __all__ = [
     "KnowledgeReviser",
     "SWITCHES",
     "attach_revision",
+    "check_revision_request",
+    "has_potential_objects",
     "check_revise",
     "check_revision_options",
     "check_switch",

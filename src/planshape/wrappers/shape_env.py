@@ -16,8 +16,8 @@ from planshape.planning.revision import Revision
 from planshape.planning.task import Task
 from planshape.potentials.base import Potential
 from planshape.potentials.episode import DEFAULT_CACHE_SIZE, ProblemLike
-from planshape.wrappers.prepared import _REVISION_HOOKS, ProblemArg, _has_objects, potential_from_spec, prepare_shaping
-from planshape.wrappers.revising import attach_revision, check_revision_options
+from planshape.wrappers.prepared import ProblemArg, potential_from_spec, prepare_shaping
+from planshape.wrappers.revising import attach_revision, check_revision_request
 from planshape.wrappers.shape_reward import ShapeReward
 
 
@@ -113,7 +113,7 @@ def shape_env(
     """
     if not isinstance(env, gym.Env):
         raise ConfigurationError(f"env must be a gymnasium.Env, got {type(env).__name__}")
-    revise = _check_revision_args(revise, switch, revision_log, problem, potential)
+    revise = check_revision_request(revise, switch, revision_log, problem, potential)
     revision = {"revise_arg": revise, "switch": switch, "revision_log": revision_log, "planner": planner,
                 "timeout": timeout}
     if plan is None and precompute is None and not isinstance(domain, Task) and not callable(problem):
@@ -141,29 +141,6 @@ def shape_env(
     if revise is not None:
         attach_revision(wrapper, prepared, **revision)
     return wrapper
-
-
-def _check_revision_args(revise: Any, switch: Any, revision_log: Any, problem: Any, potential: Any) -> Any:
-    """The revision arguments checked before anything is read or planned; ``revise`` as a Revision or None.
-
-    Used by :func:`shape_env`, :class:`ShapeRewardFromPDDL` and ``PreparedShaping.wrap``.
-    """
-    params = check_revision_options(revise, switch, revision_log)
-    if params is None:
-        return None
-    if problem is not None and callable(problem) and not isinstance(problem, dict):
-        raise ConfigurationError("revise= needs one fixed task; with a problem function each episode has its own "
-                                 f"knowledge, which is not revised (problem={problem!r:.60})")
-    # A combination holding a Potential object cannot be rebuilt either: refused here, before any planning.
-    if isinstance(potential, Potential) or (isinstance(potential, dict | list | tuple) and _has_objects(potential)):
-        raise ConfigurationError("revise= rebuilds the potential for each revised task, so potential must be a name "
-                                 f"or {{name: weight}} of names, not a Potential object ({potential!r:.60})")
-    return params
-
-
-# PreparedShaping.wrap(revise=...) checks and attaches revision with these; it cannot import them (see
-# prepared._REVISION_HOOKS). Importing planshape.wrappers.prepared imports this package, hence this module.
-_REVISION_HOOKS.update(check=_check_revision_args, attach=attach_revision)
 
 
 def _json_record(**call: Any) -> dict[str, Any] | None:
@@ -213,7 +190,7 @@ class ShapeRewardFromPDDL(ShapeReward):
                                    **shaping)
         ShapeReward.__init__(self, env, prepared.potential, **prepared.wrapper_kwargs())
         if call.get("revise") is not None:
-            attach_revision(self, prepared, _check_revision_args(call["revise"], call.get("switch", "episode"),
+            attach_revision(self, prepared, check_revision_request(call["revise"], call.get("switch", "episode"),
                                                                  call.get("revision_log"), problem, None),
                             switch=call.get("switch", "episode"), revision_log=call.get("revision_log"),
                             planner=call.get("planner", "fast-downward-opt"), timeout=call.get("timeout", 60.0))
