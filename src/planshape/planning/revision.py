@@ -108,8 +108,15 @@ class TransitionLog:
         """``atoms`` as the log keeps them: canonical, restricted to the observed predicates."""
         return restrict(canonical_set(atoms), self.predicates)
 
-    def record(self, episode: int, z: Iterable[AtomLike], z_next: Iterable[AtomLike], count: int = 1) -> None:
-        """Record ``count`` time step(s) in ``z`` followed by ``z_next``, in episode ``episode``."""
+    def record(
+        self, episode: int, z: Iterable[AtomLike], z_next: Iterable[AtomLike], count: int = 1
+    ) -> tuple[int, int]:
+        """Record ``count`` time step(s) in ``z`` followed by ``z_next``, in episode ``episode``.
+
+        Returns:
+            ``(count of (z, z_next), visits of z)`` after recording: what :meth:`count` and
+            :meth:`visits` would say, without restricting the states again (a per-step caller's cost).
+        """
         if isinstance(episode, bool) or not isinstance(episode, int) or episode < 0:
             raise ConfigurationError(f"episode must be a non-negative int, got {episode!r}")
         if isinstance(count, bool) or not isinstance(count, int) or count < 1:
@@ -119,13 +126,15 @@ class TransitionLog:
         self._total[key] += count
         self._visits[key[0]] += count
         self._first.setdefault(key, episode)
+        return self._total[key], self._visits[key[0]]
 
-    def record_end(self, episode: int, z: Iterable[AtomLike], env_return: float, count: int = 1) -> None:
+    def record_end(self, episode: int, z: Iterable[AtomLike], env_return: float, count: int = 1) -> EndStats:
         """Record ``count`` episode(s) that terminated in ``z`` with the env return ``env_return`` each.
 
         Only episodes that *terminated* belong here: a truncated (cut) episode's last state says
         nothing about what the environment rewards at its end. ``z`` is restricted to the observed
         predicates, as in :meth:`record`; ``env_return`` is the episode's total unshaped return.
+        Returns the state's :class:`EndStats` after recording.
         """
         if isinstance(episode, bool) or not isinstance(episode, int) or episode < 0:
             raise ConfigurationError(f"episode must be a non-negative int, got {episode!r}")
@@ -136,10 +145,12 @@ class TransitionLog:
         key, ret = self.state(z), float(env_return)
         old = self._ends.get(key)
         if old is None:
-            self._ends[key] = EndStats(count, ret, ret, episode)
+            stats = EndStats(count, ret, ret, episode)
         else:
-            self._ends[key] = EndStats(old.count + count, min(old.min_return, ret), max(old.max_return, ret),
-                                       min(old.first_episode, episode))
+            stats = EndStats(old.count + count, min(old.min_return, ret), max(old.max_return, ret),
+                             min(old.first_episode, episode))
+        self._ends[key] = stats
+        return stats
 
     def ends(self) -> dict[State, EndStats]:
         """The abstract states episodes terminated in (see :meth:`record_end`), with their :class:`EndStats`."""
@@ -762,6 +773,22 @@ class Revision:
                     f"Revision.goal_predicates must be None or a non-empty tuple of predicate names, got {preds!r}")
             object.__setattr__(self, "goal_predicates", tuple(p.lower() for p in preds))
 
+    def earliest(self, history: Sequence[RevisionEvent]) -> int:
+        """The first episode after which a revision may be made: ``min_episodes`` after the last one (0 before any)."""
+        return history[-1].episode + self.min_episodes if history else 0
+
+    def due(self, history: Sequence[RevisionEvent], episode: int) -> str:
+        """Whether a revision may be made at the boundary after ``episode``, given the run's earlier ``history``.
+
+        Returns:
+            ``"spent"`` when ``max_revisions`` were made (K), ``"wait"`` within ``min_episodes`` of the last
+            one, else ``"now"``. The one rule of :func:`revise`, ``shape_env``'s reviser and the compiled
+            engine's :func:`~planshape.experiments.compiled.revise.run_with_revision`.
+        """
+        if len(history) >= self.max_revisions:
+            return "spent"
+        return "wait" if episode < self.earliest(history) else "now"
+
 
 @dataclass(frozen=True)
 class RevisionEvent:
@@ -914,11 +941,9 @@ def revise(
         cache: a dict of plans by revised init (see :func:`replan`), or ``None``.
         predicates: the observed predicates (default: the log's).
     """
-    if len(history) >= params.max_revisions:
-        return None
     if episode is None:
         episode = log.last_episode if log.last_episode is not None else 0
-    if history and episode - history[-1].episode < params.min_episodes:
+    if params.due(history, episode) != "now":
         return None
     # Only the events that were taken up changed the knowledge. A revised knowledge found to have no
     # plan is a dead end: the same evidence would propose it again at every boundary, so it is not

@@ -360,8 +360,7 @@ class PotentialRecipe:
     def rebuildable(self) -> bool:
         """Whether the potential is made from names (a Potential object given as such cannot be rebuilt)."""
         names = _names_in(self.potential)
-        return bool(names) and not isinstance(self.potential, Potential) and not (
-            isinstance(self.potential, dict | list | tuple) and has_potential_objects(self.potential))
+        return bool(names) and not isinstance(self.potential, Potential) and not has_potential_objects(self.potential)
 
     def build(self, task: Task, plan: Plan | Callable[[], Plan] | None) -> Potential:
         """The potential for ``task`` and ``plan`` (a Plan, or a function giving one when it is needed)."""

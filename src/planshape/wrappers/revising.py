@@ -154,18 +154,18 @@ class KnowledgeReviser:
         self._z = z_next
         if z is None:
             return
-        log.record(self.episode, z, z_next)
+        count, visits = log.record(self.episode, z, z_next)
         self._return += env_reward
         # New evidence: a change seen min_count times (facts to add), or a state's budget of steps reached
         # (a plan transition out of it may be refuted). Nothing else can change revise's answer.
-        if (z != z_next and log.count(z, z_next) == self.params.min_count) or log.visits(z) == self.params.attempts:
+        if (z != z_next and count == self.params.min_count) or visits == self.params.attempts:
             self._pending = True
         # A nan return (the wrapper warns about it) is no evidence about the goal.
         if terminated and self._return == self._return:
-            log.record_end(self.episode, z_next, self._return)
+            ended = log.record_end(self.episode, z_next, self._return)
             # Goal evidence: a terminal state reaching min_count makes new pairs (goal_proposals); more
             # episodes in states already counted can only take proposals away.
-            if self.params.goals and log.ends()[log.state(z_next)].count == self.params.min_count:
+            if self.params.goals and ended.count == self.params.min_count:
                 self._pending = True
         if self._pending and self.switch == "step":
             self._maybe_revise(wrapper, self.episode)
@@ -180,10 +180,11 @@ class KnowledgeReviser:
     def _maybe_revise(self, wrapper: ShapeReward, episode: int) -> None:
         if not self._pending:
             return
-        if len(self.events) >= self.params.max_revisions:
+        due = self.params.due(self.events, episode)
+        if due == "spent":
             self._pending = False
             return
-        if self.events and episode - self.events[-1].episode < self.params.min_episodes:
+        if due == "wait":
             return  # the evidence waits for the next allowed boundary
         self._pending = False
         event = revise(self.task, self.log, self.plan, self.params, history=self.events, episode=episode,

@@ -329,12 +329,12 @@ def run_with_revision(
         if start == final_start:
             at_final = (trans.copy(), z_steps.copy())
         if revision is not None and pending and start > 0 and (chunk is None or start % chunk == 0):
-            e = start - 1
-            if len(history) >= revision.max_revisions:
+            due = revision.due(history, start - 1)
+            if due == "spent":
                 pending = False
-            elif not history or e - history[-1].episode >= revision.min_episodes:
+            elif due == "now":
                 pending = False
-                event = revise(task, log, plan, revision, history=history, episode=e, planner=planner,
+                event = revise(task, log, plan, revision, history=history, episode=start - 1, planner=planner,
                                timeout=timeout, cache=cache, predicates=ABSTRACT_PREDICATES)
                 if event is not None:
                     history.append(event)
@@ -353,7 +353,7 @@ def run_with_revision(
             else:
                 stop = (revision.min_count, revision.attempts, revision.min_count if revision.goals else 0)
                 if pending:  # the next boundary at which the waiting evidence may be used
-                    n = min(n, max(1, history[-1].episode + revision.min_episodes + 1 - start))
+                    n = min(n, max(1, revision.earliest(history) + 1 - start))
         if final_start is not None and start < final_start:
             n = min(n, final_start - start)
         before = (trans.copy(), z_steps.copy(), ends.copy()) if revision is not None else None
