@@ -1,9 +1,11 @@
-"""The local executor delivers Ctrl-C and SIGTERM between waits, not inside concurrent.futures' locking."""
+"""The local executor delivers Ctrl-C and SIGTERM between waits, and an interrupted map never hangs the exit."""
 
 from __future__ import annotations
 
 import os
 import signal
+import subprocess
+import sys
 import time
 
 import pytest
@@ -49,3 +51,38 @@ def test_an_ignored_signal_stays_ignored():
         assert signal.getsignal(signal.SIGTERM) == signal.SIG_IGN
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+_INTERRUPTED_WHILE_SENDING = """
+import os, signal, sys, threading
+from planshape.experiments.executors import LocalExecutor
+
+def result(i):
+    # 50 MB takes long enough to send back that a worker is still sending when the interrupt comes.
+    return 0 if i == 0 else b"x" * 50_000_000
+
+if __name__ == "__main__":
+    ex = LocalExecutor(2)
+    try:
+        for i, r in ex.map_unordered(result, [(i,) for i in range(6)]):
+            if i == 0:
+                threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT)).start()
+    except KeyboardInterrupt:
+        print("interrupted", flush=True)
+    ex.close()
+"""
+
+
+def test_an_interrupt_while_a_worker_sends_its_result_does_not_hang_the_exit(tmp_path):
+    # concurrent.futures' pool hung here at interpreter exit (joining its manager thread, which waited
+    # for the rest of a message from a worker the abort had killed): `planshape reproduce` interrupted
+    # then never exited (seen once in CI; 5 of 5 times with these 50 MB results).
+    script = tmp_path / "interrupted.py"
+    script.write_text(_INTERRUPTED_WHILE_SENDING)
+    t0 = time.monotonic()
+    try:
+        p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
+    except subprocess.TimeoutExpired:
+        pytest.fail("the interrupted map did not let the process exit within 60 s")
+    assert p.returncode == 0 and p.stdout.strip() == "interrupted", (p.returncode, p.stdout, p.stderr[-2000:])
+    assert time.monotonic() - t0 < 30

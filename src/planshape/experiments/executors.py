@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import multiprocessing
+import multiprocessing.connection
 import os
 import re
 import signal
@@ -28,9 +30,9 @@ import socket
 import sys
 import threading
 import time
+import traceback
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any
 
 from planshape.errors import ConfigurationError, ExecutorError, MissingDependencyError
@@ -173,9 +175,9 @@ def worker_init(parent_pid: int) -> None:
 class _DeferredSignals:
     """SIGINT and SIGTERM recorded while a map waits, then handed to the previous handlers at a safe point.
 
-    A KeyboardInterrupt raised at an arbitrary bytecode can land inside concurrent.futures' (or Ray's)
-    own locking and leave a lock held, and the process then hangs at exit joining the pool's manager
-    thread. So while tasks run, the handlers only record the signal; :meth:`check` (called between
+    A KeyboardInterrupt raised at an arbitrary bytecode can land in the middle of reading a result
+    from a worker (or inside Ray's own locking), and leave a pipe with half a message or a lock
+    held. So while tasks run, the handlers only record the signal; :meth:`check` (called between
     waits, at most ``_POLL_SECONDS`` apart) restores the previous handlers and delivers the signal to
     them, which raise KeyboardInterrupt (or the runner's RunInterrupted) there. Only in the main
     thread, where Python runs signal handlers.
@@ -223,28 +225,128 @@ class _DeferredSignals:
         self._restore()
 
 
-def _abort_pool(pool: ProcessPoolExecutor) -> None:
-    """Cancel pending tasks and stop the workers now (running tasks are lost)."""
-    procs = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in procs:
-        with contextlib.suppress(Exception):
-            proc.terminate()
+class RemoteTraceback(Exception):
+    """The traceback of an exception a task raised in a worker process (set as that exception's ``__cause__``)."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__(text)
+        self.text = text
+
+    def __str__(self) -> str:
+        return self.text
+
+
+def _serve(conn: multiprocessing.connection.Connection, parent_pid: int) -> None:
+    """A pool worker's loop: receive ``(fn, args)``, send back ``(ok, result or exception, traceback)``."""
+    worker_init(parent_pid)
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, OSError):  # the parent closed its end or died
+            return
+        except Exception as exc:  # noqa: BLE001 - the task could not be unpickled here: its error
+            reply: tuple[bool, Any, str | None] = (False, exc, traceback.format_exc())
+        else:
+            if task is None:
+                return
+            try:
+                reply = (True, _call_local(*task), None)
+            except BaseException as exc:  # noqa: BLE001 - a task's SystemExit is its result too
+                reply = (False, exc, traceback.format_exc())
+        try:
+            conn.send(reply)  # pickled in full before a byte is written
+        except (EOFError, OSError):
+            return
+        except Exception as exc:  # noqa: BLE001 - the result or exception cannot be pickled
+            what = "result" if reply[0] else f"exception ({type(reply[1]).__name__}: {reply[1]})"
+            conn.send((False, ExecutorError(f"the task's {what} could not be sent back from its worker "
+                                            f"process: {type(exc).__name__}: {exc}"), reply[2]))
+
+
+class _Worker:
+    """One pool process with its own pipe, running at most one task at a time."""
+
+    def __init__(self, context: Any) -> None:
+        self.conn, child = context.Pipe()
+        # Not daemonic, as concurrent.futures' workers: a task may start processes of its own.
+        self.process = context.Process(target=_serve, args=(child, os.getpid()), name="planshape-worker")
+        self.process.start()
+        child.close()  # the parent's copy; without it a dead worker's pipe would never read as closed
+        self.task: int | None = None
+
+    def start(self, index: int, fn: Callable[..., Any], args: Sequence[Any]) -> BaseException | None:
+        """Send task ``index``; the exception if it cannot be sent (this worker stays idle then)."""
+        try:
+            self.conn.send((fn, args))
+        except (EOFError, OSError):
+            return self.died()
+        except Exception as exc:  # noqa: BLE001 - unpicklable arguments: nothing was written
+            return exc
+        self.task = index
+        return None
+
+    def ready(self) -> list[Any]:
+        """What to wait on: the pipe (a result) and the process (its death)."""
+        return [self.conn, self.process.sentinel]
+
+    def receive(self) -> Any:
+        """The running task's result, the exception it raised, or :class:`ExecutorError` if the worker died."""
+        self.task = None
+        try:
+            ok, value, tb = self.conn.recv()
+        except (EOFError, OSError):
+            return self.died()
+        except Exception as exc:  # noqa: BLE001 - read in full, but cannot be unpickled here
+            return ExecutorError(f"a task's result could not be read from its worker process: "
+                                 f"{type(exc).__name__}: {exc}")
+        if not ok and tb is not None and isinstance(value, BaseException):
+            value.__cause__ = RemoteTraceback(tb)
+        return value
+
+    def died(self) -> ExecutorError:
+        self.process.join(1.0)
+        code = self.process.exitcode
+        how = (f"was killed by {signal.Signals(-code).name}" if code is not None and code < 0
+               and -code in signal.valid_signals() else f"exited with code {code}")
+        hint = " (the system may have run out of memory)" if code == -signal.SIGKILL else ""
+        self.task = None
+        return ExecutorError(f"the worker process (pid {self.process.pid}) running this task {how}{hint}")
+
+    def alive(self) -> bool:
+        return self.process.is_alive()
+
+
+def _stop_workers(workers: list[_Worker], grace: float) -> None:
+    """Ask idle workers to exit, give them ``grace`` seconds, then terminate (and kill) what is left."""
+    for w in workers:
+        if w.task is None:
+            with contextlib.suppress(Exception):
+                w.conn.send(None)
+    deadline = time.monotonic() + grace
+    for w in workers:
+        w.process.join(max(0.0, deadline - time.monotonic()))
+    for w in workers:
+        if w.process.is_alive():
+            w.process.terminate()
     deadline = time.monotonic() + 2.0
-    for proc in procs:
-        with contextlib.suppress(Exception):
-            proc.join(max(0.0, deadline - time.monotonic()))
-            if proc.is_alive():
-                proc.kill()
-                proc.join(1.0)
+    for w in workers:
+        w.process.join(max(0.0, deadline - time.monotonic()))
+        if w.process.is_alive():
+            w.process.kill()
+            w.process.join(1.0)
+        w.conn.close()
 
 
 class LocalExecutor(Executor):
     """Tasks in a pool of processes on this machine, or in this process when ``workers`` is 1.
 
     The pool is made for each :meth:`map_unordered` call with at most as many processes as there
-    are tasks, and its workers die with this process (:func:`worker_init`). Shared objects are
-    sent with each task (a pool has no object store); in this process they are not copied.
+    are tasks, and its workers die with this process (:func:`worker_init`). Each worker has its own
+    pipe and runs one task at a time, and the parent has no threads: so an interrupt, which kills
+    the workers, can leave nothing waiting (concurrent.futures' pool could hang this process's exit
+    when a worker was killed while it sent a result). A worker that dies makes its task fail with
+    :class:`~planshape.errors.ExecutorError`; a new worker takes its place. Shared objects are sent
+    with each task (a pool has no object store); in this process they are not copied.
 
     Args:
         workers: processes (default: the CPUs available); capped at the CPUs available.
@@ -259,7 +361,7 @@ class LocalExecutor(Executor):
         if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
             raise ConfigurationError(f"workers must be a positive integer, got {workers!r}")
         self._workers = min(workers or available_cpus(), available_cpus())
-        self._pool: ProcessPoolExecutor | None = None
+        self._pool: list[_Worker] = []
         self._last = 1
 
     @property
@@ -285,32 +387,58 @@ class LocalExecutor(Executor):
                     result = exc
                 yield i, result
             return
+        context = multiprocessing.get_context()
         signals = _DeferredSignals()
-        self._pool = ProcessPoolExecutor(max_workers=n, initializer=worker_init, initargs=(os.getpid(),))
         try:
+            self._pool = [_Worker(context) for _ in range(n)]
             with signals:
-                index: dict[Future, int] = {self._pool.submit(_call_local, fn, args): i
-                                            for i, args in enumerate(items)}
-                pending = set(index)
-                while pending:
+                queue = iter(enumerate(items))
+                idle = list(self._pool)
+                while True:
+                    while idle:  # the next tasks, in order, to the idle workers
+                        nxt = next(queue, None)
+                        if nxt is None:
+                            break
+                        worker = idle.pop()
+                        failed = worker.start(nxt[0], fn, nxt[1])
+                        if failed is not None:
+                            if not worker.alive():
+                                worker = self._replace(worker, context)
+                            idle.append(worker)
+                            yield nxt[0], failed
+                            signals.check()
+                    busy = [w for w in self._pool if w.task is not None]
+                    if not busy:
+                        break
                     signals.check()
-                    done, pending = wait(pending, timeout=_POLL_SECONDS, return_when=FIRST_COMPLETED)
-                    for f in done:
-                        exc = f.exception()
-                        yield index[f], exc if exc is not None else f.result()
-                        signals.check()
+                    ready = set(multiprocessing.connection.wait([r for w in busy for r in w.ready()],
+                                                                timeout=_POLL_SECONDS))
+                    for worker in busy:
+                        if worker.conn in ready or worker.process.sentinel in ready:
+                            index = worker.task
+                            # A dead worker's pipe reads as closed (after any result it sent first).
+                            result = worker.receive()
+                            if not worker.alive():
+                                worker = self._replace(worker, context)
+                            idle.append(worker)
+                            yield index, result
+                            signals.check()
         except BaseException:
             self.abort()
             raise
-        pool, self._pool = self._pool, None
-        if pool is not None:
-            pool.shutdown(wait=True)
+        pool, self._pool = self._pool, []
+        _stop_workers(pool, grace=5.0)
+
+    def _replace(self, worker: _Worker, context: Any) -> _Worker:
+        _stop_workers([worker], grace=0.0)
+        new = _Worker(context)
+        self._pool[self._pool.index(worker)] = new
+        return new
 
     def abort(self) -> None:
         """See :meth:`Executor.abort`."""
-        pool, self._pool = self._pool, None
-        if pool is not None:
-            _abort_pool(pool)
+        pool, self._pool = self._pool, []
+        _stop_workers(pool, grace=0.0)
 
     def close(self) -> None:
         """See :meth:`Executor.close`."""

@@ -1,0 +1,63 @@
+"""The local executor's process pool: a dead worker fails its own task only, nothing is left running."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+
+import psutil
+import pytest
+
+from planshape.errors import ExecutorError
+from planshape.experiments.executors import LocalExecutor, RemoteTraceback
+
+
+def _task(k: int) -> object:
+    if k == 1:
+        os.kill(os.getpid(), signal.SIGKILL)  # as the OOM killer would
+    if k == 2:
+        return lambda: k  # cannot be pickled back
+    if k == 3:
+        raise ValueError(f"bad {k}")
+    return k * 10
+
+
+def _own_children() -> list[psutil.Process]:
+    return [c for c in psutil.Process().children(recursive=True) if c.status() != psutil.STATUS_ZOMBIE]
+
+
+def test_each_task_gets_its_own_result_or_error_and_the_others_go_on():
+    before = {c.pid for c in _own_children()}
+    threads = threading.active_count()
+    got = dict(LocalExecutor(2).map_unordered(_task, [(k,) for k in range(8)]))
+    assert sorted(got) == list(range(8))
+    assert [got[k] for k in (0, 4, 5, 6, 7)] == [0, 40, 50, 60, 70]
+    assert isinstance(got[1], ExecutorError) and "killed by SIGKILL" in str(got[1])
+    assert "run out of memory" in str(got[1])
+    assert isinstance(got[2], ExecutorError) and "result could not be sent back" in str(got[2])
+    assert isinstance(got[3], ValueError) and str(got[3]) == "bad 3"
+    assert isinstance(got[3].__cause__, RemoteTraceback) and "raise ValueError" in str(got[3].__cause__)
+    # No worker and no thread outlives the map.
+    assert {c.pid for c in _own_children()} == before
+    assert threading.active_count() == threads
+
+
+def test_arguments_that_cannot_be_sent_fail_their_task_only():
+    got = dict(LocalExecutor(2).map_unordered(pow, [(2, 3), (lambda: 0, 1), (3, 2)]))
+    assert got[0] == 8 and got[2] == 9
+    assert isinstance(got[1], Exception) and "pickle" in str(got[1]).lower()
+
+
+def test_a_consumer_that_stops_early_stops_the_workers():
+    before = {c.pid for c in _own_children()}
+    results = LocalExecutor(2).map_unordered(pow, [(2, k) for k in range(50)])
+    next(results)
+    results.close()
+    assert {c.pid for c in _own_children()} == before
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_results_come_with_their_index(workers):
+    got = dict(LocalExecutor(workers).map_unordered(pow, [(3, k) for k in range(7)]))
+    assert got == {k: 3**k for k in range(7)}
