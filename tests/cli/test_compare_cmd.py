@@ -138,3 +138,39 @@ def test_single_problem_with_jobs_and_plan_file(capsys):
     assert sorted(rows) == ["bfs", "fast-downward-opt", "file"]
     assert all(r[2] == "16" for r in rows.values())  # length: the optimal plans and Fig. 5's
     assert rows["file"][7:13] == ["C", "E", "F", "B", "A", "D"]
+
+
+def test_ctrl_c_stops_a_parallel_comparison_at_once_and_leaves_no_worker():
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import psutil
+
+    if not CORPUS.is_dir():
+        assert not CORPUS_REQUIRED, f"the corpus is required here and missing: {CORPUS}"
+        pytest.skip(f"no corpus at {CORPUS}")
+    cli = [sys.executable, "-c", "import sys; from planshape.cli.main import main; sys.exit(main(sys.argv[1:]))"]
+    # Its own session, so that the signal goes to the whole group as Ctrl-C in a terminal does.
+    p = subprocess.Popen([*cli, "compare", "--corpus", str(CORPUS), "--planners", "bfs", "fast-downward",
+                          "--jobs", "2", "--timeout", "30", "--no-progress"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        end = time.monotonic() + 60
+        while len(psutil.Process(p.pid).children()) < 2 and time.monotonic() < end:
+            time.sleep(0.05)
+        time.sleep(2.0)  # planner runs under way
+        workers = psutil.Process(p.pid).children(recursive=True)
+        assert len(workers) >= 2 and p.poll() is None
+        os.killpg(p.pid, signal.SIGINT)
+        t0 = time.monotonic()
+        rc = p.wait(timeout=30)
+        assert time.monotonic() - t0 < 10
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert rc == 130 and p.stderr.read().strip().splitlines() == ["planshape compare: interrupted"]
+    time.sleep(0.5)
+    assert not [w for w in workers if w.is_running() and w.status() != psutil.STATUS_ZOMBIE]

@@ -9,7 +9,7 @@ import threading
 import psutil
 import pytest
 
-from planshape.errors import ExecutorError
+from planshape.errors import ConfigurationError, ExecutorError
 from planshape.experiments.executors import LocalExecutor, RemoteTraceback
 
 
@@ -61,3 +61,43 @@ def test_a_consumer_that_stops_early_stops_the_workers():
 def test_results_come_with_their_index(workers):
     got = dict(LocalExecutor(workers).map_unordered(pow, [(3, k) for k in range(7)]))
     assert got == {k: 3**k for k in range(7)}
+
+
+_SETTING: list[str] = []
+
+
+def _set(value: str) -> None:
+    _SETTING.append(value)
+
+
+def _setting(_k: int) -> tuple[list[str], str]:
+    import multiprocessing
+
+    return list(_SETTING), multiprocessing.get_start_method()
+
+
+def _refuse(_value: str) -> None:
+    raise RuntimeError("cannot set up")
+
+
+def test_initializer_and_start_method_apply_in_every_worker():
+    ex = LocalExecutor(2, start_method="spawn", initializer=_set, initargs=("on",))
+    got = dict(ex.map_unordered(_setting, [(k,) for k in range(4)]))
+    assert all(v == (["on"], "spawn") for v in got.values()), got
+    assert _SETTING == []  # not in this process
+    # One worker is still a worker process when it must be set up.
+    assert dict(LocalExecutor(1, initializer=_set, initargs=("one",)).map_unordered(_setting, [(0,)]))[0][0] == ["one"]
+
+
+def test_a_failing_initializer_fails_each_task_with_its_error():
+    got = dict(LocalExecutor(2, initializer=_refuse, initargs=("x",)).map_unordered(pow, [(2, k) for k in range(3)]))
+    assert all(isinstance(v, RuntimeError) and str(v) == "cannot set up" for v in got.values()), got
+
+
+def test_bad_settings_are_refused_up_front():
+    with pytest.raises(ConfigurationError, match="start_method must be one of .* got 'thread'"):
+        LocalExecutor(2, start_method="thread")
+    with pytest.raises(ConfigurationError, match="got 0"):
+        LocalExecutor(0)
+    assert LocalExecutor(10**4, cap=False).workers == 10**4
+    assert LocalExecutor(10**4).workers == len(os.sched_getaffinity(0))

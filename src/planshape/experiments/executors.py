@@ -236,9 +236,23 @@ class RemoteTraceback(Exception):
         return self.text
 
 
-def _serve(conn: multiprocessing.connection.Connection, parent_pid: int) -> None:
+def _run_task(task: Any) -> tuple[bool, Any, str | None]:
+    try:
+        return True, _call_local(*task), None
+    except BaseException as exc:  # noqa: BLE001 - a task's SystemExit is its result too
+        return False, exc, traceback.format_exc()
+
+
+def _serve(conn: multiprocessing.connection.Connection, parent_pid: int,
+           initializer: Callable[..., Any] | None, initargs: Sequence[Any]) -> None:
     """A pool worker's loop: receive ``(fn, args)``, send back ``(ok, result or exception, traceback)``."""
     worker_init(parent_pid)
+    failed: tuple[bool, Any, str | None] | None = None
+    if initializer is not None:
+        try:
+            initializer(*initargs)
+        except BaseException as exc:  # noqa: BLE001 - every task this worker gets fails with it
+            failed = (False, exc, traceback.format_exc())
     while True:
         try:
             task = conn.recv()
@@ -249,10 +263,7 @@ def _serve(conn: multiprocessing.connection.Connection, parent_pid: int) -> None
         else:
             if task is None:
                 return
-            try:
-                reply = (True, _call_local(*task), None)
-            except BaseException as exc:  # noqa: BLE001 - a task's SystemExit is its result too
-                reply = (False, exc, traceback.format_exc())
+            reply = failed if failed is not None else _run_task(task)
         try:
             conn.send(reply)  # pickled in full before a byte is written
         except (EOFError, OSError):
@@ -266,10 +277,11 @@ def _serve(conn: multiprocessing.connection.Connection, parent_pid: int) -> None
 class _Worker:
     """One pool process with its own pipe, running at most one task at a time."""
 
-    def __init__(self, context: Any) -> None:
+    def __init__(self, context: Any, initializer: Callable[..., Any] | None, initargs: Sequence[Any]) -> None:
         self.conn, child = context.Pipe()
         # Not daemonic, as concurrent.futures' workers: a task may start processes of its own.
-        self.process = context.Process(target=_serve, args=(child, os.getpid()), name="planshape-worker")
+        self.process = context.Process(target=_serve, args=(child, os.getpid(), initializer, tuple(initargs)),
+                                       name="planshape-worker")
         self.process.start()
         child.close()  # the parent's copy; without it a dead worker's pipe would never read as closed
         self.task: int | None = None
@@ -349,18 +361,39 @@ class LocalExecutor(Executor):
     with each task (a pool has no object store); in this process they are not copied.
 
     Args:
-        workers: processes (default: the CPUs available); capped at the CPUs available.
+        workers: processes (default: the CPUs available); capped at the CPUs available unless
+            ``cap`` is false (tasks that mostly wait, e.g. on a planner's own process).
+        start_method: how workers start (``"fork"``, ``"spawn"``, ``"forkserver"``; default the
+            platform's): ``"spawn"`` for tasks that fork children of their own, which must not
+            inherit this process's threads.
+        initializer: called with ``initargs`` in each worker before its first task.
+        initargs: its arguments.
+        cap: cap ``workers`` at the CPUs available.
+
+    With one worker (or one task), tasks run in this process, unless ``start_method`` or
+    ``initializer`` asks for a process of their own.
 
     Raises:
-        ConfigurationError: ``workers`` is not a positive integer.
+        ConfigurationError: ``workers`` is not a positive integer, or ``start_method`` is not one
+            this platform has.
     """
 
     name = "local"
 
-    def __init__(self, workers: int | None = None) -> None:
+    def __init__(self, workers: int | None = None, *, start_method: str | None = None,
+                 initializer: Callable[..., Any] | None = None, initargs: Sequence[Any] = (),
+                 cap: bool = True) -> None:
         if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
             raise ConfigurationError(f"workers must be a positive integer, got {workers!r}")
-        self._workers = min(workers or available_cpus(), available_cpus())
+        methods = multiprocessing.get_all_start_methods()
+        if start_method is not None and start_method not in methods:
+            raise ConfigurationError(f"start_method must be one of {methods} here, got {start_method!r}")
+        self._workers = workers or available_cpus()
+        if cap:
+            self._workers = min(self._workers, available_cpus())
+        self._start_method = start_method
+        self._initializer = initializer
+        self._initargs = tuple(initargs)
         self._pool: list[_Worker] = []
         self._last = 1
 
@@ -379,7 +412,7 @@ class LocalExecutor(Executor):
         items = list(items)
         n = max(1, min(self._workers, len(items)))
         self._last = n
-        if n == 1:
+        if n == 1 and self._start_method is None and self._initializer is None:
             for i, args in enumerate(items):
                 try:
                     result = _call_local(fn, args)
@@ -387,10 +420,9 @@ class LocalExecutor(Executor):
                     result = exc
                 yield i, result
             return
-        context = multiprocessing.get_context()
         signals = _DeferredSignals()
         try:
-            self._pool = [_Worker(context) for _ in range(n)]
+            self._pool = [self._new_worker() for _ in range(n)]
             with signals:
                 queue = iter(enumerate(items))
                 idle = list(self._pool)
@@ -403,7 +435,7 @@ class LocalExecutor(Executor):
                         failed = worker.start(nxt[0], fn, nxt[1])
                         if failed is not None:
                             if not worker.alive():
-                                worker = self._replace(worker, context)
+                                worker = self._replace(worker)
                             idle.append(worker)
                             yield nxt[0], failed
                             signals.check()
@@ -419,7 +451,7 @@ class LocalExecutor(Executor):
                             # A dead worker's pipe reads as closed (after any result it sent first).
                             result = worker.receive()
                             if not worker.alive():
-                                worker = self._replace(worker, context)
+                                worker = self._replace(worker)
                             idle.append(worker)
                             yield index, result
                             signals.check()
@@ -429,9 +461,12 @@ class LocalExecutor(Executor):
         pool, self._pool = self._pool, []
         _stop_workers(pool, grace=5.0)
 
-    def _replace(self, worker: _Worker, context: Any) -> _Worker:
+    def _new_worker(self) -> _Worker:
+        return _Worker(multiprocessing.get_context(self._start_method), self._initializer, self._initargs)
+
+    def _replace(self, worker: _Worker) -> _Worker:
         _stop_workers([worker], grace=0.0)
-        new = _Worker(context)
+        new = self._new_worker()
         self._pool[self._pool.index(worker)] = new
         return new
 

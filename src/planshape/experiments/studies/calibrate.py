@@ -20,14 +20,13 @@ reproduction's), so its numbers are not the sweep's run for run.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from planshape.experiments.executors import LocalExecutor
 from planshape.experiments.stats import final_mean, final_window
 
 #: The ``n`` values tried by default.
@@ -64,7 +63,7 @@ def calibrate(
         ns: planning-step counts to try.
         runs: independent runs per ``n``.
         episodes: episodes per run.
-        jobs: worker processes (default: ``os.cpu_count()``).
+        jobs: worker processes (default: the CPUs available; capped at them).
         seed: base seed.
         last: the final-performance window (default :func:`~planshape.experiments.stats.final_window`).
 
@@ -74,8 +73,12 @@ def calibrate(
     """
     window = final_window(episodes) if last is None else int(last)
     tasks = [(int(n), r, int(episodes), int(seed), window) for n in ns for r in range(runs)]
-    with ProcessPoolExecutor(max_workers=jobs or os.cpu_count() or 1) as pool:
-        results = list(pool.map(_one, tasks))
+    results = []
+    for _, result in LocalExecutor(jobs).map_unordered(_one, [(t,) for t in tasks]):
+        if isinstance(result, BaseException):
+            raise result
+        results.append(result)
+    results.sort()  # (n, run, ...): the order of the tasks, whichever finished first
     rows = []
     for n in ns:
         mine = [x for x in results if x[0] == n]

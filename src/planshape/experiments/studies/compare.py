@@ -27,11 +27,9 @@ row, the summary and the comparison say so (:attr:`CompareRow.disagreement`).
 
 from __future__ import annotations
 
-import concurrent.futures
 import contextlib
 import datetime
 import math
-import multiprocessing
 import os
 import pickle
 import platform
@@ -58,6 +56,7 @@ from planshape.errors import (
     PlanValidationError,
     UnsolvableError,
 )
+from planshape.experiments.executors import LocalExecutor
 from planshape.experiments.reproduction.runner import _bar, _NoBar
 from planshape.experiments.studies.learning import plan_potential, resolve_env, train_potential
 from planshape.planning import get_backend, load_task, planners, solve
@@ -781,24 +780,14 @@ def compare_problems(
                 bar.set_postfix_str(f"{labels[i // len(names)]} {job[3]}", refresh=False)
                 collect(i, _job(*job))
         else:
-            with concurrent.futures.ProcessPoolExecutor(
-                max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
-                initializer=_init_worker, initargs=(specs,),
-            ) as pool:
-                futures = {pool.submit(_job, *job): i for i, job in enumerate(jobs_list)}
-                try:
-                    for fut in concurrent.futures.as_completed(futures):
-                        i = futures[fut]
-                        try:
-                            value = fut.result()
-                        except Exception as exc:  # a worker that died (e.g. out of memory) is this run's error
-                            row = CompareRow(jobs_list[i][3], STATUS_ERROR,
-                                             message=f"the worker process failed: {type(exc).__name__}: {exc}")
-                            value = (row, "", None)
-                        collect(i, value)
-                except BaseException:
-                    pool.shutdown(wait=False, cancel_futures=True)
-                    raise
+            # Spawned, not forked: see ``jobs`` above. Not capped at the CPUs: a planner run mostly waits.
+            pool = LocalExecutor(jobs, start_method="spawn", initializer=_init_worker, initargs=(specs,), cap=False)
+            for i, value in pool.map_unordered(_job, jobs_list):
+                if isinstance(value, BaseException):  # _job raised, or its worker died (e.g. out of memory)
+                    row = CompareRow(jobs_list[i][3], STATUS_ERROR,
+                                     message=f"the worker process failed: {type(value).__name__}: {value}")
+                    value = (row, "", None)
+                collect(i, value)
     finally:
         bar.close()
     problems = [pr for pr in finished if pr is not None]
