@@ -59,6 +59,7 @@ from planshape.errors import (
 from planshape.experiments.compiled.engine import Learner, Shaping, World, run_engine
 from planshape.experiments.compiled.tabulate import world_of
 from planshape.experiments.executors import WORKER_SETUP, Executor, LocalExecutor, available_cpus, parent_gone
+from planshape.experiments.provenance import code_identity
 from planshape.experiments.reproduction.configs import (
     LEVEL,
     REVISED,
@@ -281,16 +282,6 @@ def _file_sha256(path: str) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-@cache
-def _planshape_version() -> str:
-    from importlib import metadata
-
-    try:
-        return metadata.version("planshape")
-    except metadata.PackageNotFoundError:  # pragma: no cover - running from a source tree
-        return "unknown"
-
-
 def _arrays_sha256(*arrays: np.ndarray | None) -> str:
     h = hashlib.sha256()
     for a in arrays:
@@ -327,7 +318,8 @@ def job_fingerprint(
 
     It covers the config's fields (all but ``runs``, which does not change any one run), the
     shaping, the run's seed, the tabulated potential (its arrays and scalars) and the plan's
-    actions, the maze's arrays, the planshape version and the SHA-256 of the PDDL and plan files,
+    actions, the maze's arrays, the planshape version with a digest of its source code
+    (:func:`~planshape.experiments.provenance.code_identity`), the SHA-256 of the PDDL and plan files,
     and the learner as the engine gets it (``q_init`` and ``offset`` resolved to numbers, so that
     a change of the level they name is a change of the run).
     """
@@ -349,7 +341,7 @@ def job_fingerprint(
         "plan": info.get("plan_actions"),
         "world": _arrays_sha256(world.next_cell, world.flag_of_cell, world.area_of_cell)
         + f"/{world.start_cell}/{world.goal_cell}/{world.n_flags}/{world.max_episode_steps}",
-        "planshape": _planshape_version(),
+        "planshape": code_identity(),
         "pddl": _pddl_files(config),
         "offset": info.get("offset", 0.0),
         "learner": None if learner is None else {f.name: getattr(learner, f.name) for f in fields(learner)},
@@ -640,6 +632,7 @@ def versions() -> dict[str, str]:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
             out[dist] = "not installed"
+    out["planshape_code"] = code_identity()
     return out
 
 

@@ -22,7 +22,8 @@ class StudyJob:
         condition: e.g. ``"DoorKey-8x8/plan"``; a path below ``runs/``.
         seed: the run's seed.
         config: JSON-able settings the run function reads (budget, env, hyperparameters, ...).
-        fingerprint: hash of the config, seed, study, version and PDDL hashes (set by :func:`run_study`).
+        fingerprint: hash of the config, seed, study, version and source digest, and PDDL hashes (set by
+            :func:`run_study`).
     """
 
     study: str

@@ -22,13 +22,13 @@ import os
 import platform
 import time
 from dataclasses import dataclass
-from functools import cache
 from pathlib import Path
 
 import numpy as np
 
 from planshape.errors import ConfigurationError, JobsFailedError
 from planshape.experiments.executors import Executor, LocalExecutor
+from planshape.experiments.provenance import code_identity
 from planshape.experiments.reproduction.runner import _bar, load_run, versions
 from planshape.experiments.studies.base import Study, StudyJob
 from planshape.experiments.studies.doorkey import DOORKEY, UNLOCKPICKUP
@@ -64,21 +64,14 @@ def file_sha256(path: str | Path) -> str:
     return hashlib.sha256(Path(resolve(path)).read_bytes()).hexdigest()
 
 
-@cache
-def _planshape_version() -> str:
-    from importlib import metadata
-
-    return metadata.version("planshape")
-
-
 def fingerprint(job: StudyJob, pddl: tuple[str, ...]) -> str:
-    """A hash of everything that determines a run's numbers."""
+    """A hash of everything that determines a run's numbers (planshape's code among them: :func:`code_identity`)."""
     doc = {
         "study": job.study,
         "condition": job.condition,
         "seed": job.seed,
         "config": job.config,
-        "planshape": _planshape_version(),
+        "planshape": code_identity(),
         "pddl": {p: file_sha256(p) for p in pddl},
     }
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:20]
