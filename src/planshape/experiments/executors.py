@@ -422,7 +422,9 @@ class LocalExecutor(Executor):
             return
         signals = _DeferredSignals()
         try:
-            self._pool = [self._new_worker() for _ in range(n)]
+            self._pool = []
+            for _ in range(n):  # one at a time, so that abort() stops those started if one cannot start
+                self._pool.append(self._new_worker())
             with signals:
                 queue = iter(enumerate(items))
                 idle = list(self._pool)
