@@ -23,7 +23,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("planshape.wrappers",),
     ("planshape.envs",),
     ("planshape.agents",),
-    ("planshape.experiments.stats", "planshape.experiments.executors"),
+    ("planshape.experiments.stats", "planshape.experiments.executors", "planshape.experiments.provenance"),
     ("planshape.experiments.compiled",),
     ("planshape.experiments.reproduction",),
     ("planshape.experiments.studies",),
