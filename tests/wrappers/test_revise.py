@@ -137,27 +137,35 @@ def test_plan_too_long_adds_the_door_and_shapes_with_the_14_step_plan():
     assert scaled.potential(z) == pytest.approx(0.5 * 7 - 1.0)
 
 
-def _walk_in_abstract(base, cell, mask, target_area, target_mask):
-    """Actions from ``(cell, mask)`` to a cell of ``target_area`` holding exactly ``target_mask`` (BFS in the world)."""
-    start = (cell, mask)
+def _bfs(base, start, is_target, ends=lambda cell: False):
+    """Actions from ``start = (cell, mask)`` to the nearest ``(cell, mask)`` with ``is_target`` (BFS in the world).
+
+    Returns the actions and the state reached; a cell where ``ends`` is true is not walked through.
+    """
     parents = {start: None}
     queue = [start]
-    area = [a.lower() for a in base.area_names].index(target_area)
     bits = base._flag_bit
     for node in queue:
-        c, m = node
-        if int(base.area_of_cell[c]) == area and m == target_mask:
-            path = []
+        if is_target(*node):
+            reached, path = node, []
             while parents[node] is not None:
                 node, a = parents[node]
                 path.append(a)
-            return path[::-1], (c, m)
-        for a, n in enumerate(base.next_cell[c].tolist()):
-            nxt = (n, m | bits[n])
+            return path[::-1], reached
+        if ends(node[0]):
+            continue
+        for a, n in enumerate(base.next_cell[node[0]].tolist()):
+            nxt = (n, node[1] | bits[n])
             if nxt not in parents:
                 parents[nxt] = (node, a)
                 queue.append(nxt)
     raise AssertionError("no route")
+
+
+def _walk_in_abstract(base, cell, mask, target_area, target_mask):
+    """Actions from ``(cell, mask)`` to a cell of ``target_area`` with exactly ``target_mask``; the state reached."""
+    area = [a.lower() for a in base.area_names].index(target_area)
+    return _bfs(base, (cell, mask), lambda c, m: int(base.area_of_cell[c]) == area and m == target_mask)
 
 
 def _mask_of(base, state):
@@ -404,26 +412,9 @@ def test_a_combination_is_rebuilt_and_the_spec_keeps_revise():
 
 def _to_goal_with(base, target_mask):
     """Actions from the start to the goal cell arriving with exactly ``target_mask`` (the goal cell ends episodes)."""
-    bits = base._flag_bit
-    start = (int(base.start_cell), bits[int(base.start_cell)])
-    parents = {start: None}
-    queue = [start]
-    for node in queue:
-        cell, mask = node
-        if cell == base.goal_cell:
-            if mask == target_mask:
-                path = []
-                while parents[node] is not None:
-                    node, a = parents[node]
-                    path.append(a)
-                return path[::-1]
-            continue  # the episode would have ended here
-        for a, n in enumerate(base.next_cell[cell].tolist()):
-            nxt = (n, mask | bits[n])
-            if nxt not in parents:
-                parents[nxt] = (node, a)
-                queue.append(nxt)
-    raise AssertionError("no route")
+    start = (int(base.start_cell), base._flag_bit[int(base.start_cell)])
+    goal = base.goal_cell
+    return _bfs(base, start, lambda c, m: c == goal and m == target_mask, ends=lambda c: c == goal)[0]
 
 
 def _flag_bit(base, flag):

@@ -45,6 +45,15 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=_png, required=True, metavar="FILE.png", help="the picture to write")
 
 
+def _world_options(p: argparse.ArgumentParser) -> None:
+    """--pair, or --map with --domain/--problem: the flag maze and its knowledge (read by ``_maze_knowledge``)."""
+    w = p.add_mutually_exclusive_group()
+    w.add_argument("--pair", help="a pair of world and knowledge (default: correct; see docs/flag-maze.md)")
+    w.add_argument("--map", help="a built-in map name or a .map file; the knowledge is --domain/--problem")
+    p.add_argument("--domain", type=path_arg, help="with --map: PDDL domain (default: pddl/flags/domain.pddl)")
+    p.add_argument("--problem", type=path_arg, help="with --map: PDDL problem (default: pddl/flags/problem.pddl)")
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the ``show`` command and its ``flags`` / ``plan`` / ``knowledge`` subcommands."""
     p = sub.add_parser(
@@ -57,11 +66,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     kinds = p.add_subparsers(dest="kind", metavar="KIND")
     f = kinds.add_parser("flags", help="a flag maze: map, the plan's route, and a heatmap of the potential")
-    w = f.add_mutually_exclusive_group()
-    w.add_argument("--pair", help="a pair of world and knowledge (default: correct; see docs/flag-maze.md)")
-    w.add_argument("--map", help="a built-in map name or a .map file; the knowledge is --domain/--problem")
-    f.add_argument("--domain", type=path_arg, help="with --map: PDDL domain (default: pddl/flags/domain.pddl)")
-    f.add_argument("--problem", type=path_arg, help="with --map: PDDL problem (default: pddl/flags/problem.pddl)")
+    _world_options(f)
     f.add_argument("--potential", default="plan", help="a potential of planshape.potentials (default: %(default)s)")
     f.add_argument("--flags", default="", help="flags already taken, e.g. A,C (default: none)")
     _common(f)
@@ -74,11 +79,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     _common(g)
     g.set_defaults(func=run_plan)
     k = kinds.add_parser("knowledge", help="a flag maze's doors as the knowledge says, before and after revision")
-    w = k.add_mutually_exclusive_group()
-    w.add_argument("--pair", help="a pair of world and knowledge (default: correct; see docs/flag-maze.md)")
-    w.add_argument("--map", help="a built-in map name or a .map file; the knowledge is --domain/--problem")
-    k.add_argument("--domain", type=path_arg, help="with --map: PDDL domain (default: pddl/flags/domain.pddl)")
-    k.add_argument("--problem", type=path_arg, help="with --map: PDDL problem (default: pddl/flags/problem.pddl)")
+    _world_options(k)
     r = k.add_mutually_exclusive_group()
     r.add_argument("--revised", type=path_arg, metavar="REVISED.pddl",
                    help="a revised problem (as env.write_revised_problem writes it): draw the doors it added and "

@@ -436,9 +436,7 @@ class LocalExecutor(Executor):
                         worker = idle.pop()
                         failed = worker.start(nxt[0], fn, nxt[1])
                         if failed is not None:
-                            if not worker.alive():
-                                worker = self._replace(worker)
-                            idle.append(worker)
+                            idle.append(self._usable(worker))
                             yield nxt[0], failed
                             signals.check()
                     busy = [w for w in self._pool if w.task is not None]
@@ -452,9 +450,7 @@ class LocalExecutor(Executor):
                             index = worker.task
                             # A dead worker's pipe reads as closed (after any result it sent first).
                             result = worker.receive()
-                            if not worker.alive():
-                                worker = self._replace(worker)
-                            idle.append(worker)
+                            idle.append(self._usable(worker))
                             yield index, result
                             signals.check()
         except BaseException:
@@ -466,7 +462,10 @@ class LocalExecutor(Executor):
     def _new_worker(self) -> _Worker:
         return _Worker(multiprocessing.get_context(self._start_method), self._initializer, self._initargs)
 
-    def _replace(self, worker: _Worker) -> _Worker:
+    def _usable(self, worker: _Worker) -> _Worker:
+        """``worker``, or a new worker in its place in the pool if it died."""
+        if worker.alive():
+            return worker
         _stop_workers([worker], grace=0.0)
         new = self._new_worker()
         self._pool[self._pool.index(worker)] = new

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -320,6 +321,7 @@ def prepare_shaping(
     return prepared
 
 
+@dataclass(eq=False)
 class _RevisionSource:
     """What :func:`~planshape.wrappers.revising.attach_revision` reads of a prepared shaping.
 
@@ -327,17 +329,19 @@ class _RevisionSource:
     which may differ from the ``plan`` the env is shaped with: ``None`` for a potential that needs none).
     """
 
-    def __init__(self, task: Task | None, recipe: PotentialRecipe | None, plan: Plan) -> None:
-        self.task, self.recipe, self.plan = task, recipe, plan
+    task: Task | None
+    recipe: PotentialRecipe | None
+    plan: Plan
 
 
+@dataclass(eq=False)
 class PotentialRecipe:
     """How :func:`prepare_shaping` built a potential from a task and its plan, kept to build it again.
 
     Knowledge revision (``shape_env(..., revise=...)``) rebuilds the potential for a revised task
     and its new plan with the same potential name (or combination), options, scale and offset.
 
-    Args:
+    Attributes:
         potential: the potential's name, a weighted combination of names, or a Potential object
             (which cannot be rebuilt: :meth:`build` returns it as it is).
         options: the potential's options (without ``offset``).
@@ -347,14 +351,12 @@ class PotentialRecipe:
         offset: the level c added to the whole potential.
     """
 
-    def __init__(self, potential: Any, options: dict[str, Any], scale: float | str, max_return: float | None,
-                 predicates: Iterable[str] | None, offset: float) -> None:
-        self.potential = potential
-        self.options = options
-        self.scale = scale
-        self.max_return = max_return
-        self.predicates = predicates
-        self.offset = offset
+    potential: Any
+    options: dict[str, Any]
+    scale: float | str
+    max_return: float | None
+    predicates: Iterable[str] | None
+    offset: float
 
     @property
     def rebuildable(self) -> bool:
